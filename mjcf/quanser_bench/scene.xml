@@ -1,0 +1,29 @@
+<mujoco model="quanser_bench scene">
+  <include file="quanser_bench.xml"/>
+
+  <statistic center="0 0 0.25" extent="0.7"/>
+
+  <visual>
+    <headlight diffuse="0.6 0.6 0.6" ambient="0.3 0.3 0.3" specular="0 0 0"/>
+    <global azimuth="120" elevation="-15"/>
+  </visual>
+
+  <asset>
+    <texture type="skybox" builtin="gradient" rgb1="0.3 0.5 0.7" rgb2="0 0 0" width="512" height="3072"/>
+    <texture type="2d" name="groundplane" builtin="checker" mark="edge" rgb1="0.2 0.3 0.4"
+             rgb2="0.1 0.2 0.3" markrgb="0.8 0.8 0.8" width="300" height="300"/>
+    <material name="groundplane" texture="groundplane" texuniform="true" texrepeat="5 5" reflectance="0.2"/>
+    <material name="road" rgba="0.35 0.35 0.35 1"/>
+  </asset>
+
+  <worldbody>
+    <light pos="0 0 2" dir="0 0 -1" directional="true"/>
+    <!-- visual only: nothing collides -->
+    <geom name="floor" size="0 0 0.05" type="plane" material="groundplane" contype="0" conaffinity="0"/>
+    <!-- road plate; model.sync_road_visual() moves it to the road height -->
+    <body name="road" mocap="true" pos="0 0 0.1">
+      <geom name="road" type="box" size="0.1 0.08 0.01" pos="0 0 -0.01" material="road"
+            contype="0" conaffinity="0" density="0"/>
+    </body>
+  </worldbody>
+</mujoco>

@@ -1,0 +1,526 @@
+"""MuJoCo models of the suspension plants, built from the parameter tables.
+
+Each plant name maps to an MJCF directory under ``mjcf/`` (``thesis-quarter``
+-> ``quarter_car``, ``thesis-half`` -> ``half_car``, ``thesis-full`` ->
+``full_car``, ``quanser-bench`` -> ``quanser_bench``).  The XML holds
+placeholders only; :func:`build_spec` loads it into an :class:`mujoco.MjSpec`
+and sets every mass, inertia, stiffness, damping, gain, static force and
+offset from a parameter dict (the output of
+:func:`suspension_sim.plants.nominal_values`).
+
+Conventions shared by all models (see each model's README.md):
+
+* Gravity on; joint zero is the static equilibrium (keyframe
+  ``"equilibrium"``, whose ``ctrl`` holds the static feedforward).
+* The body is on a ``heave`` slide (plus ``roll``/``pitch`` hinges); each
+  wheel is its child on a ``travel`` slide along the body z axis, with
+  optional bump stops (joint range + soft limit).
+* Tyre ``i`` is an actuator on the true vertical position ``z`` of the wheel
+  centre (site transmission, world reference site):
+  ``force = K_p (w - z) - B_us z' + F_static``, clamped to ``[0, inf)``
+  (unilateral) unless disabled.  Thesis models: ``ctrl = w``, the road
+  height.  Quanser bench: ``ctrl = dz_r`` (the plant's disturbance, road
+  velocity), integrated into ``act = z_r`` (``dyntype="integrator"``); a
+  second actuator ``road_damper`` on the same ctrl adds ``B_us dz_r``.
+* Suspension actuator ``i`` (``strut``) is a force on the travel joint:
+  positive ctrl pushes the body up and the wheel down; its gain is the
+  actuator efficiency.  Where no passive spring carries the weight (thesis
+  active models), ``CompiledModel.feedforward`` is the static ctrl to add.
+
+MuJoCo's state is ``s = [qpos - qpos_eq; qvel; act]``; the plant's is
+``x = T s`` (``T`` exact for the quarter car and bench, the linearization of
+the true rotations for the half and full car).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Mapping, Sequence
+
+import mujoco
+import numpy as np
+import scipy.linalg
+
+from .errors import SuspensionSimError
+from .parameters import efficiency_key
+from .plants import Plant, get_model, nominal_values
+
+MJCF_ROOT = Path(__file__).resolve().parent.parent / "mjcf"
+WHEEL_INERTIA = 1e-9     # kg m^2: wheel rotational inertia, negligible but > 0
+TYRE_FORCE_MAX = 1e10    # N: upper end of the unilateral tyre's forcerange
+_INTEGRATORS = {"RK4": mujoco.mjtIntegrator.mjINT_RK4, "Euler": mujoco.mjtIntegrator.mjINT_EULER,
+                "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
+                "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST}
+_ON = {True: mujoco.mjtLimited.mjLIMITED_TRUE, False: mujoco.mjtLimited.mjLIMITED_FALSE}
+
+
+@dataclass(frozen=True)
+class _Layout:
+    directory: str
+    corners: tuple[str, ...]     # corner labels, in the plant's disturbance/actuator order
+    angles: tuple[str, ...]      # body hinge joints, in the plant's angle order
+    travel_limit: float          # default bump-stop position, +- (m)
+
+
+LAYOUTS: Mapping[str, _Layout] = {
+    "thesis-quarter": _Layout("quarter_car", ("",), (), 0.08),
+    "thesis-half": _Layout("half_car", ("d", "t"), ("pitch",), 0.08),
+    "thesis-full": _Layout("full_car", ("de", "dd", "te", "td"), ("roll", "pitch"), 0.08),
+    "quanser-bench": _Layout("quanser_bench", ("",), (), 0.04),
+}
+
+
+@dataclass(frozen=True)
+class PhysicsOptions:
+    """Switches of the MuJoCo physics that the linear plants do not have.
+
+    Attributes
+    ----------
+    unilateral_tyre : bool
+        Tyres push but never pull (``forcerange = [0, inf)``): wheels can lift off.
+    travel_limits : bool
+        Bump stops at ``+-travel_limit`` on every travel joint.
+    travel_limit : float or None
+        Bump-stop position (m); None is the model's default (README.md).
+    stop_solref, stop_solimp : tuple of float
+        MuJoCo ``solreflimit``/``solimplimit`` of the bump stops.
+    actuator_force_limit : float or None
+        ``|force| <= limit`` (N) for each suspension actuator (including its
+        static feedforward); None is unlimited.
+    passive : bool
+        Thesis models: add the passive springs/dampers (the plants'
+        ``passive=True`` variant; the springs then carry the weight).  The
+        Quanser bench always has its springs.
+    integrator : str
+        ``"RK4"``, ``"Euler"``, ``"implicit"`` or ``"implicitfast"``.
+    timestep : float
+        Seconds.
+    """
+
+    unilateral_tyre: bool = True
+    travel_limits: bool = True
+    travel_limit: float | None = None
+    stop_solref: tuple[float, float] = (0.02, 1.0)
+    stop_solimp: tuple[float, float, float] = (0.9, 0.95, 0.001)
+    actuator_force_limit: float | None = None
+    passive: bool = False
+    integrator: str = "RK4"
+    timestep: float = 1e-3
+
+
+@dataclass(frozen=True)
+class CompiledModel:
+    """A compiled MuJoCo model and how its signals map to the plant's.
+
+    Attributes
+    ----------
+    name : str
+        Plant registry name.
+    model : mujoco.MjModel
+    values : Mapping[str, float]
+        Parameter values it was built from.
+    options : PhysicsOptions
+    road_ctrl : tuple of tuple of int
+        For each plant disturbance, the ctrl indices that receive it (all of
+        them get the same value; two on the bench: tyre and road damper).
+    actuator_ctrl : tuple of int
+        For each plant actuator, its ctrl index.
+    feedforward : ndarray
+        Static ctrl per plant actuator, added to the controller's output so
+        the keyframe is an equilibrium (0 where springs carry the weight or
+        the actuator has efficiency 0).
+    T : ndarray
+        ``x = T s``, ``s = [qpos - qpos_eq; qvel; act]``.
+    qpos_eq : ndarray
+        ``qpos`` at the equilibrium keyframe.
+    key : int
+        Id of the ``"equilibrium"`` keyframe.
+    road_mocap : tuple of int
+        Mocap id of the road visual of each disturbance (-1 if none).
+    states, disturbances, actuators : tuple of str
+        The plant's signal names.
+    """
+
+    name: str
+    model: mujoco.MjModel
+    values: Mapping[str, float]
+    options: PhysicsOptions
+    road_ctrl: tuple[tuple[int, ...], ...]
+    actuator_ctrl: tuple[int, ...]
+    feedforward: np.ndarray
+    T: np.ndarray
+    qpos_eq: np.ndarray
+    key: int
+    road_mocap: tuple[int, ...]
+    states: tuple[str, ...]
+    disturbances: tuple[str, ...]
+    actuators: tuple[str, ...]
+    road_base: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+
+
+def _n(base: str, corner: str) -> str:
+    return f"{base}_{corner}" if corner else base
+
+
+def _layout(name: str) -> _Layout:
+    try:
+        return LAYOUTS[name]
+    except KeyError:
+        raise SuspensionSimError(f"unknown model {name!r}; known: {', '.join(sorted(LAYOUTS))}",
+                                 key="plant.model") from None
+
+
+# ---------------------------------------------------------------- physical values per model
+
+def _corner_xy(name: str, v: Mapping[str, float]) -> dict[str, tuple[float, float]]:
+    """Wheel position (x forward, y left) relative to the body CoM."""
+    if name == "thesis-half":
+        return {"d": (v["l_d"], 0.0), "t": (-v["l_t"], 0.0)}
+    if name == "thesis-full":
+        ld, lt, bc = v["l_d"], v["l_t"], v["b_c"]
+        return {"de": (ld, bc), "dd": (ld, -bc), "te": (-lt, bc), "td": (-lt, -bc)}
+    return {"": (0.0, 0.0)}
+
+
+def _masses(name: str, v: Mapping[str, float]):
+    """``(body mass, body diaginertia or None, {corner: wheel mass})``."""
+    if name == "thesis-quarter":
+        return v["M_c"], None, {"": v["M_s"]}
+    if name == "quanser-bench":
+        return v["M_s"], None, {"": v["M_us"]}
+    if name == "thesis-half":   # only pitch (y) matters; the others just satisfy the triangle rule
+        return v["M_c"], [v["I_xx"]] * 3, {"d": v["M_sd"], "t": v["M_st"]}
+    roll, pitch = v["I_zz"], v["I_xx"]     # thesis: I_zz roll (MuJoCo x), I_xx pitch (MuJoCo y)
+    return v["M_c"], [roll, pitch, roll + pitch], {c: v[f"M_{c}"] for c in ("de", "dd", "te", "td")}
+
+
+def _corner_loads(name: str, v: Mapping[str, float], g: float) -> dict[str, float]:
+    """Static suspension force at each corner (N, pushing the body up)."""
+    if name == "thesis-half":
+        L = v["l_d"] + v["l_t"]
+        return {"d": v["M_c"] * g * v["l_t"] / L, "t": v["M_c"] * g * v["l_d"] / L}
+    if name == "thesis-full":   # statically indeterminate: split evenly left/right
+        L = v["l_d"] + v["l_t"]
+        front, rear = v["M_c"] * g * v["l_t"] / (2 * L), v["M_c"] * g * v["l_d"] / (2 * L)
+        return {"de": front, "dd": front, "te": rear, "td": rear}
+    return {"": v["M_s" if name == "quanser-bench" else "M_c"] * g}
+
+
+def _springs(name: str, v: Mapping[str, float], passive: bool) -> dict[str, tuple[float, float]]:
+    """Passive ``(stiffness, damping)`` per corner (0 for the active models)."""
+    if name == "quanser-bench":
+        return {"": (v["k_s"], v["B_s"])}
+    if not passive:
+        return {c: (0.0, 0.0) for c in _layout(name).corners}
+    if name == "thesis-quarter":
+        return {"": (v["K_s"], v["C_s"])}
+    return {c: (v["K_sd"], v["C_sd"]) if c.startswith("d") else (v["K_st"], v["C_st"])
+            for c in _layout(name).corners}
+
+
+def _tyre(name: str, v: Mapping[str, float]) -> tuple[float, float]:
+    """``(stiffness, damping)`` of every tyre."""
+    return (v["k_us"], v["B_us"]) if name == "quanser-bench" else (v["K_p"], 0.0)
+
+
+def _gains(name: str, v: Mapping[str, float]) -> list[float]:
+    """Efficiency of each plant actuator (its strut's gain)."""
+    acts = get_model(name).actuators
+    return [v.get("actuator_efficiency", 1.0) * v.get(efficiency_key(a), 1.0) for a in acts]
+
+
+# ---------------------------------------------------------------- spec editing
+
+def build_spec(model_name: str, values: Mapping[str, float] | None = None,
+               options: PhysicsOptions = PhysicsOptions(), scene: bool = True) -> mujoco.MjSpec:
+    """The MjSpec of ``model_name`` with all physical values set from ``values``.
+
+    Parameters
+    ----------
+    model_name : str
+        Plant registry name.
+    values : Mapping[str, float], optional
+        Complete parameter dict (``nominal_values(model_name, overrides)``);
+        None is the nominal values.
+    options : PhysicsOptions
+    scene : bool
+        Load ``scene.xml`` (floor, light, road visuals) rather than the bare model.
+    """
+    lay = _layout(model_name)
+    v = nominal_values(model_name) if values is None else dict(values)
+    path = MJCF_ROOT / lay.directory / ("scene.xml" if scene else f"{lay.directory}.xml")
+    spec = mujoco.MjSpec.from_file(str(path))
+    _set_options(spec, options)
+    g = -float(spec.option.gravity[2])
+    _set_bodies(spec, model_name, lay, v)
+    loads = _corner_loads(model_name, v, g)
+    springs = _springs(model_name, v, options.passive)
+    _set_travel(spec, lay, options, loads, springs)
+    _set_tyres(spec, model_name, lay, v, options, loads, g)
+    ff = _set_struts(spec, model_name, lay, v, options, loads, springs)
+    _set_antiroll(spec, model_name, v)
+    key = spec.key("equilibrium")
+    key.ctrl = np.r_[np.zeros(len(spec.actuators) - len(ff)), ff]
+    return spec
+
+
+def _set_options(spec: mujoco.MjSpec, o: PhysicsOptions) -> None:
+    if o.integrator not in _INTEGRATORS:
+        raise SuspensionSimError(f"unknown integrator {o.integrator!r}; known: {', '.join(_INTEGRATORS)}",
+                                 key="physics.integrator")
+    spec.option.integrator = _INTEGRATORS[o.integrator]
+    spec.option.timestep = o.timestep
+
+
+def _set_bodies(spec, name, lay, v) -> None:
+    mass, inertia, wheel_mass = _masses(name, v)
+    body = spec.worldbody.first_body()
+    body.mass = mass
+    if inertia is not None:
+        body.inertia = inertia
+    xy = _corner_xy(name, v)
+    for c in lay.corners:
+        wheel = spec.body(_n("wheel", c) if lay.angles else body.first_body().name)
+        wheel.mass, wheel.inertia = wheel_mass[c], [WHEEL_INERTIA] * 3
+        z = 0.0 if lay.angles else wheel.pos[2]   # rotating bodies: wheel at body CoM height
+        wheel.pos = [xy[c][0], xy[c][1], z]
+        spec.site(_n("road_ref", c)).pos = np.asarray(body.pos) + wheel.pos
+        road = spec.body(_n("road", c))
+        if road is not None:
+            road.pos = [xy[c][0], xy[c][1], road.pos[2]]
+    if lay.angles:   # visual: body box spanning the axles
+        xs = [p[0] for p in xy.values()]
+        geom = spec.geom("body")
+        geom.pos = [(max(xs) + min(xs)) / 2, 0, 0]
+        geom.size = [(max(xs) - min(xs)) / 2 + 0.4, geom.size[1], geom.size[2]]
+
+
+def _set_travel(spec, lay, o, loads, springs) -> None:
+    limit = lay.travel_limit if o.travel_limit is None else o.travel_limit
+    for c in lay.corners:
+        joint = spec.joint(_n("travel", c))
+        joint.limited = _ON[bool(o.travel_limits)]
+        joint.range = [-limit, limit]
+        joint.solref_limit, joint.solimp_limit = list(o.stop_solref), [*o.stop_solimp, 0.5, 2.0][:5]
+        k, c_s = springs[c]
+        joint.stiffness, joint.damping = [k, 0.0, 0.0], [c_s, 0.0, 0.0]   # linear terms only
+        joint.springref = -loads[c] / k if k > 0 else 0.0   # spring carries the static load at q = 0
+
+
+def _set_tyres(spec, name, lay, v, o, loads, g) -> None:
+    k, b = _tyre(name, v)
+    _, _, wheel_mass = _masses(name, v)
+    for c in lay.corners:
+        tyre = spec.actuator(_n("tyre", c))
+        tyre.gainprm = np.r_[k, np.zeros(9)]
+        tyre.biasprm = np.r_[loads[c] + wheel_mass[c] * g, -k, -b, np.zeros(7)]
+        tyre.forcelimited = _ON[bool(o.unilateral_tyre)]
+        tyre.forcerange = [0.0, TYRE_FORCE_MAX]
+    damper = spec.actuator("road_damper")
+    if damper is not None:
+        damper.gainprm = np.r_[b, np.zeros(9)]
+
+
+def _set_struts(spec, name, lay, v, o, loads, springs) -> np.ndarray:
+    """Set strut gains and limits; return the static feedforward ctrl per actuator."""
+    ff = []
+    for c, gain in zip(lay.corners, _gains(name, v)):
+        strut = spec.actuator(_n("strut", c))
+        strut.gainprm = np.r_[gain, np.zeros(9)]
+        limited = o.actuator_force_limit is not None
+        strut.forcelimited = _ON[limited]
+        if limited:
+            strut.forcerange = [-o.actuator_force_limit, o.actuator_force_limit]
+        carried = springs[c][0] > 0
+        ff.append(0.0 if carried or gain == 0 else loads[c] / gain)
+    return np.array(ff)
+
+
+def _set_antiroll(spec, name, v) -> None:
+    if name != "thesis-full":
+        return
+    track = 2 * v["b_c"]
+    for tendon, key in (("antiroll_front", "K_bd"), ("antiroll_rear", "K_bt")):
+        t = spec.tendon(tendon)
+        t.stiffness = [v[key] / track ** 2, 0.0, 0.0]
+        t.springlength = [0.0, 0.0]
+
+
+# ---------------------------------------------------------------- compiled model
+
+def compile_model(model_name: str, values: Mapping[str, float] | None = None,
+                  options: PhysicsOptions = PhysicsOptions(), scene: bool = True) -> CompiledModel:
+    """Compile :func:`build_spec` and record the plant-signal maps."""
+    v = nominal_values(model_name) if values is None else dict(values)
+    spec = build_spec(model_name, v, options, scene)
+    m = spec.compile()
+    lay, plant = _layout(model_name), get_model(model_name)
+    aid = lambda n: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, n)
+    damper = aid("road_damper")
+    roads = tuple((aid(_n("tyre", c)),) + ((damper,) if damper >= 0 else ()) for c in lay.corners)
+    bid = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, _n("road", c)) for c in lay.corners]
+    mocap = tuple(int(m.body_mocapid[b]) if b >= 0 else -1 for b in bid)
+    key = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_KEY, "equilibrium")
+    ff = np.asarray(m.key_ctrl[key][[aid(_n("strut", c)) for c in lay.corners]])
+    return CompiledModel(
+        name=model_name, model=m, values=v, options=options, road_ctrl=roads,
+        actuator_ctrl=tuple(aid(_n("strut", c)) for c in lay.corners), feedforward=ff,
+        T=state_map(m, model_name, v), qpos_eq=m.key_qpos[key].copy(), key=key, road_mocap=mocap,
+        road_base=np.array([m.body_pos[b] if b >= 0 else np.zeros(3) for b in bid]),
+        states=plant.states, disturbances=plant.disturbances, actuators=plant.actuators)
+
+
+def state_map(m: mujoco.MjModel, model_name: str, v: Mapping[str, float]) -> np.ndarray:
+    """``T`` with ``x = T [qpos - qpos_eq; qvel; act]`` (linear in the angles)."""
+    lay = _layout(model_name)
+    nv, na = m.nv, m.na
+    adr = lambda n: int(m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n)])
+    xy = _corner_xy(model_name, v)
+    rows = []
+    for c in lay.corners:   # wheel height: heave + y roll - x pitch + travel
+        r = np.zeros(nv)
+        r[adr("heave")] += 1.0
+        r[adr(_n("travel", c))] += 1.0
+        if "roll" in lay.angles:
+            r[adr("roll")] += xy[c][1]
+        if "pitch" in lay.angles:
+            r[adr("pitch")] -= xy[c][0]
+        rows.append(r)
+    for j in ("heave", *lay.angles):
+        r = np.zeros(nv)
+        r[adr(j)] = 1.0
+        rows.append(r)
+    P = np.array(rows)
+    if model_name == "quanser-bench":   # x = [z_s - z_us, z_s', z_us - z_r, z_us']
+        zs, zus = P[1], P[0]
+        z = np.zeros(nv)
+        road = np.r_[np.zeros(2 * nv), -1.0]
+        return np.array([np.r_[zs - zus, z, 0], np.r_[z, zs, 0], np.r_[zus, z, 0] + road, np.r_[z, zus, 0]])
+    Z = np.zeros_like(P)
+    return np.hstack([np.block([[P, Z], [Z, P]]), np.zeros((2 * len(P), na))])
+
+
+def reset_to_equilibrium(compiled: CompiledModel, data: mujoco.MjData) -> None:
+    """Load the equilibrium keyframe (feedforward in ctrl) and run mj_forward."""
+    mujoco.mj_resetDataKeyframe(compiled.model, data, compiled.key)
+    mujoco.mj_forward(compiled.model, data)
+
+
+def plant_state(compiled: CompiledModel, data: mujoco.MjData) -> np.ndarray:
+    """The plant's state ``x = T s`` of ``data``."""
+    s = np.r_[data.qpos - compiled.qpos_eq, data.qvel, data.act]
+    return compiled.T @ s
+
+
+def set_controls(compiled: CompiledModel, data: mujoco.MjData,
+                 w: Sequence[float], u: Sequence[float]) -> None:
+    """Set ctrl from the plant's disturbance ``w`` and actuator command ``u`` (+ feedforward)."""
+    for idx, wi in zip(compiled.road_ctrl, np.asarray(w, float)):
+        data.ctrl[list(idx)] = wi
+    data.ctrl[list(compiled.actuator_ctrl)] = np.asarray(u, float) + compiled.feedforward
+
+
+def sync_road_visual(compiled: CompiledModel, data: mujoco.MjData) -> None:
+    """Move the road mocap patches to the current road heights (visual only)."""
+    for i, (mocap, idx) in enumerate(zip(compiled.road_mocap, compiled.road_ctrl)):
+        if mocap < 0:
+            continue
+        height = data.act[0] if compiled.model.na else data.ctrl[idx[0]]
+        data.mocap_pos[mocap] = compiled.road_base[i] + [0, 0, height]
+
+
+def transition_fd(compiled: CompiledModel, eps: float = 1e-6,
+                  ctrl_eps: float = 1e-3) -> tuple[np.ndarray, np.ndarray]:
+    """``mujoco.mjd_transitionFD`` at the equilibrium keyframe, in MuJoCo's coordinates.
+
+    MuJoCo 4.0.1's ``mjd_transitionFD`` refuses RK4 ("RK4 integrator is not
+    supported"), so this linearizes one step of semi-implicit Euler with
+    implicit joint damping switched off (``mjDSBL_EULERDAMP``), whose map from
+    the continuous dynamics is known exactly (see :func:`linearize`).  The
+    model's own options are restored afterwards.  ``ctrl_eps`` (N, m or m/s)
+    perturbs the controls: larger than ``eps`` because the dynamics are affine
+    in ctrl and a 1e-6 N force is lost in round-off; it must keep the tyres
+    in contact (1e-3 m of road height changes a tyre force by ~175 N).
+    """
+    m = compiled.model
+    saved = (m.opt.integrator, m.opt.disableflags)
+    m.opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
+    m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_EULERDAMP
+    try:
+        d = mujoco.MjData(m)
+        reset_to_equilibrium(compiled, d)
+        n = 2 * m.nv + m.na
+        A, B = np.zeros((n, n)), np.zeros((n, m.nu))
+        mujoco.mjd_transitionFD(m, d, eps, True, A, None, None, None)
+        mujoco.mjd_transitionFD(m, d, ctrl_eps, True, None, B, None, None)
+    finally:
+        m.opt.integrator, m.opt.disableflags = saved
+    return A, B
+
+
+def linearize(compiled: CompiledModel, eps: float = 1e-6,
+              ctrl_eps: float = 1e-3) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Continuous-time ``(A, B1, B2)`` in the plant's coordinates, at the equilibrium keyframe.
+
+    From :func:`transition_fd`.  Semi-implicit Euler advances
+    ``v+ = v + h a(q, v, act, u)``, ``act+ = act + h act'``, ``q+ = q + h v+``,
+    so the velocity and activation rows of the step Jacobian, less identity,
+    over ``h``, are exactly the continuous Jacobians; ``q' = v`` (no quaternions
+    here).  Mapped by ``T``: ``A = T A_mj T^+``, ``B1[:, j] = T sum(B_mj[:,
+    road_ctrl[j]])``, ``B2 = T B_mj[:, actuator_ctrl]``.  ``T^+`` is exact because
+    ``ker T`` (a uniform shift of bench and road) is invariant.
+    """
+    Ad, Bd = transition_fd(compiled, eps, ctrl_eps)
+    m = compiled.model
+    nv, h = m.nv, m.opt.timestep
+    A = (Ad - np.eye(len(Ad))) / h
+    B = Bd / h
+    A[:nv] = 0.0
+    A[:nv, nv:2 * nv] = np.eye(nv)
+    B[:nv] = 0.0
+    return _to_plant(compiled, A, B)
+
+
+def step_jacobians(compiled: CompiledModel, eps: float = 1e-6,
+                   ctrl_eps: float = 1e-3) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Discrete ``(A, B1, B2)`` of one ``mj_step`` with the model's own integrator (RK4).
+
+    Centred finite differences of ``mj_step`` about the equilibrium keyframe
+    (what ``mjd_transitionFD`` would return if it supported RK4), in the
+    plant's coordinates.  Compare with :func:`discretize`: the two differ by
+    RK4's truncation, ``(A h)^5 / 5!`` (~2.5e-7 relative at 1 ms here).
+    """
+    m = compiled.model
+    d = mujoco.MjData(m)
+    nv, na, nu = m.nv, m.na, m.nu
+    n = 2 * nv + na
+
+    def step(ds: np.ndarray, du: np.ndarray) -> np.ndarray:
+        reset_to_equilibrium(compiled, d)
+        d.qpos += ds[:nv]
+        d.qvel += ds[nv:2 * nv]
+        d.act += ds[2 * nv:]
+        d.ctrl += du
+        mujoco.mj_step(m, d)
+        return np.r_[d.qpos, d.qvel, d.act]
+
+    cols = lambda k, f, h: np.column_stack([(f(h * e) - f(-h * e)) / (2 * h) for e in np.eye(k)])
+    A = cols(n, lambda ds: step(ds, np.zeros(nu)), eps)
+    B = cols(nu, lambda du: step(np.zeros(n), du), ctrl_eps)
+    return _to_plant(compiled, A, B)
+
+
+def _to_plant(compiled: CompiledModel, A: np.ndarray, B: np.ndarray):
+    T = compiled.T
+    B1 = np.column_stack([T @ B[:, list(idx)].sum(axis=1) for idx in compiled.road_ctrl])
+    return T @ A @ np.linalg.pinv(T), B1, T @ B[:, list(compiled.actuator_ctrl)]
+
+
+def discretize(plant: Plant, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Zero-order-hold discretization ``(Ad, B1d, B2d)`` of ``plant`` (matrix exponential)."""
+    n, n1 = plant.n_states, plant.B1.shape[1]
+    B = np.hstack([plant.B1, plant.B2])
+    M = np.zeros((n + B.shape[1], n + B.shape[1]))
+    M[:n, :n], M[:n, n:] = plant.A, B
+    E = scipy.linalg.expm(M * dt)
+    return E[:n, :n], E[:n, n:n + n1], E[:n, n + n1:]

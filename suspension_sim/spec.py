@@ -1,0 +1,177 @@
+"""Controller design specs (``controllers/*.toml``), parsed and validated.
+
+Example::
+
+    [plant]
+    model = "thesis-quarter"
+    [plant.parameters]        # optional overrides of nominal values
+    M_c = 300.0
+    [plant.uncertainty]       # relative half-range, or [low, high]
+    M_s = 0.2
+    [design]
+    method = "h2-guaranteed-cost"
+    disturbance = "step"      # thesis change of variables; "road": B1 = road input
+    [design.weights]
+    alpha = 10.0
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping
+
+from .config import Table, load_toml
+from .errors import SuspensionSimError
+from .parameters import resolve
+from .plants import get_model
+
+METHODS = ("lqr", "h2", "h2-guaranteed-cost", "hinf", "hinf-guaranteed-cost", "mixed-h2-hinf",
+           "sof-guaranteed-cost")
+
+
+@dataclass(frozen=True)
+class SofSpec:
+    """Static output feedback options (paper, Theorem 1)."""
+
+    rho: float | None            # None: tuned by differential evolution
+    eta: float | None
+    initial_box: tuple[float, ...]
+    peak: Mapping[str, float]    # measured output name -> gamma^l
+    R: tuple[tuple[float, ...], ...] | None
+    measured: tuple[str, ...]
+    controlled: tuple[str, ...]
+    tuning: Mapping[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class DesignSpec:
+    name: str
+    model: str
+    passive: bool
+    parameters: Mapping[str, float]
+    uncertainty: Mapping[str, Any]
+    method: str
+    disturbance: str
+    step: tuple[float, ...] | None
+    uncertain_disturbance: bool
+    weights: Mapping[str, float]
+    gamma: float | None
+    samples: int
+    seed: int
+    sof: SofSpec | None
+    source: Mapping[str, Any]
+    file: str | None = None
+
+
+def load_spec(path: str | Path) -> DesignSpec:
+    return parse_spec(load_toml(path), name=Path(path).stem, file=str(path))
+
+
+def parse_spec(data: Mapping[str, Any], name: str = "design", file: str | None = None) -> DesignSpec:
+    top = Table(data, "", file)
+    plant = top.table("plant")
+    model_name = plant.get("model", str)
+    try:
+        model = get_model(model_name)
+    except SuspensionSimError as exc:
+        raise SuspensionSimError(exc.message, file=file, key="plant.model") from None
+    variant = plant.get("variant", str, "active", choices=("active", "passive"))
+    params = plant.table("parameters")
+    overrides = {k: params.raw(k) for k in list(params.data)}
+    params.done()
+    try:
+        resolve(model_name, overrides, model.actuators)
+    except SuspensionSimError as exc:
+        raise SuspensionSimError(exc.message, file=file, key=exc.key) from None
+    unc = plant.table("uncertainty")
+    uncertainty = {k: unc.raw(k) for k in list(unc.data)}
+    unc.done()
+    plant.done()
+
+    design = top.table("design")
+    method = design.get("method", str, choices=METHODS)
+    default_dist = "road" if model.step == () else "step"
+    disturbance = design.get("disturbance", str, default_dist, choices=("step", "road"))
+    step = design.get("step", list, None)
+    if step is not None:
+        step = tuple(_numbers(design, "step", step, len(model.disturbances)))
+    wt = design.table("weights")
+    weights = dict(model.weights)
+    for k in list(wt.data):
+        if k not in model.weights:
+            raise wt.error(k, f"unknown weight for {model_name}; known: {', '.join(model.weights)}")
+        weights[k] = wt.get(k, float)
+        if weights[k] < 0:
+            raise wt.error(k, f"must be >= 0, got {weights[k]:g}")
+    wt.done()
+    gamma = design.get("gamma", float, None)
+    if method == "mixed-h2-hinf" and gamma is None:
+        raise design.error("gamma", "mixed-h2-hinf needs the prescribed H-infinity bound gamma")
+    if gamma is not None and gamma <= 0:
+        raise design.error("gamma", f"must be > 0, got {gamma:g}")
+    sof = _parse_sof(design, model) if method == "sof-guaranteed-cost" else None
+    spec = DesignSpec(
+        name=name, model=model_name, passive=variant == "passive", parameters=overrides,
+        uncertainty=uncertainty, method=method, disturbance=disturbance, step=step,
+        uncertain_disturbance=design.get("uncertain_disturbance", bool, False),
+        weights=weights, gamma=gamma,
+        samples=design.get("samples", int, 20), seed=design.get("seed", int, 0),
+        sof=sof, source=dict(data), file=file)
+    design.done()
+    top.done()
+    return spec
+
+
+def _numbers(table: Table, key: str, values, length: int | None = None) -> list[float]:
+    if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
+        raise table.error(key, f"must be a list of numbers, got {values!r}")
+    if length is not None and len(values) != length:
+        raise table.error(key, f"needs {length} values, got {len(values)}")
+    return [float(v) for v in values]
+
+
+QUANSER_SOF_DEFAULTS = dict(initial_box=(0.02, 0.15, 0.02, 0.15), peak={"x1": 0.035},
+                            measured=("x1", "x2"), controlled=("x1", "x3"))
+
+
+def _parse_sof(design: Table, model) -> SofSpec:
+    defaults = QUANSER_SOF_DEFAULTS if model.name == "quanser-bench" else {}
+    def names(key):
+        value = design.get(key, list, list(defaults[key]) if key in defaults else ...)
+        bad = [v for v in value if v not in model.states]
+        if bad:
+            raise design.error(key, f"unknown state {bad[0]!r}; known: {', '.join(model.states)}")
+        return tuple(value)
+    measured, controlled = names("measured"), names("controlled")
+    box = design.get("initial_box", list, list(defaults.get("initial_box", ())) or ...)
+    box = tuple(_numbers(design, "initial_box", box, len(model.states)))
+    peak_tab = design.table("peak")
+    peak = {k: peak_tab.get(k, float) for k in list(peak_tab.data)} if peak_tab.data else dict(defaults.get("peak", {}))
+    for k in peak:
+        if k not in measured:
+            raise peak_tab.error(k, f"peak limits apply to measured outputs {', '.join(measured)}")
+    peak_tab.done()
+    R = design.get("R", list, None)
+    if R is not None:
+        R = tuple(tuple(_numbers(design, "R", row, len(controlled))) for row in R)
+        if len(R) != len(controlled):
+            raise design.error("R", f"must be {len(controlled)}x{len(controlled)}")
+    rho, eta = (_tunable(design, k) for k in ("rho", "eta"))
+    tuning = design.table("tuning")
+    tune = {k: tuning.raw(k) for k in list(tuning.data)}
+    for k in tune:
+        if k not in ("bounds", "popsize", "maxiter", "seed", "tol"):
+            raise tuning.error(k, "unknown key")
+    tuning.done()
+    return SofSpec(rho, eta, box, peak, R, measured, controlled, tune)
+
+
+def _tunable(design: Table, key: str) -> float | None:
+    value = design.get(key, (float, str), "tune")
+    if isinstance(value, str):
+        if value != "tune":
+            raise design.error(key, f"must be a number or \"tune\", got {value!r}")
+        return None
+    if value <= 0:
+        raise design.error(key, f"must be > 0, got {value:g}")
+    return value
