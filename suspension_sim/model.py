@@ -137,6 +137,8 @@ class CompiledModel:
         Id of the ``"equilibrium"`` keyframe.
     road_mocap : tuple of int
         Mocap id of the road visual of each disturbance (-1 if none).
+    road_base : ndarray
+        Their positions at zero road height.
     states, disturbances, actuators : tuple of str
         The plant's signal names.
     """
@@ -268,6 +270,10 @@ def _set_options(spec: mujoco.MjSpec, o: PhysicsOptions) -> None:
     if o.integrator not in _INTEGRATORS:
         raise SuspensionSimError(f"unknown integrator {o.integrator!r}; known: {', '.join(_INTEGRATORS)}",
                                  key="physics.integrator")
+    for key, value in (("timestep", o.timestep), ("travel_limit", o.travel_limit),
+                       ("actuator_force_limit", o.actuator_force_limit)):
+        if value is not None and not value > 0:
+            raise SuspensionSimError(f"must be > 0, got {value!r}", key=f"physics.{key}")
     spec.option.integrator = _INTEGRATORS[o.integrator]
     spec.option.timestep = o.timestep
 

@@ -4,11 +4,16 @@ Vertex lists are in the thesis's own (unstated) order; ``VERTEX_ORDER`` gives,
 per model, the nested loops that reproduce that order (outermost first, each
 parameter from its ``low`` or ``high`` end).  For the quarter car it is the
 only one of the 48 possible orders under which both tables 5.1 and 5.2 match.
+For the half and full cars it is the best fit, not an exact match.
 """
 from __future__ import annotations
 
 VERTEX_ORDER = {
     "thesis-quarter": (("K_p", "high"), ("M_c", "low"), ("M_s", "low")),
+    # Best fit of table 5.7's LQR row over all 384 orders (the printed gain (5.18) breaks a tie).
+    "thesis-half": (("K_p", "high"), ("M_c", "high"), ("M_st", "high"), ("M_sd", "low")),
+    # Best fit of table 5.11's LQR and H2 rows over all 384 orders.
+    "thesis-full": (("K_p", "high"), ("M_c", "high"), ("M_de", "high"), ("M_td", "high")),
 }
 
 # Thesis gains are printed as -K (u = K x in our convention).

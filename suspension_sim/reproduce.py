@@ -208,7 +208,8 @@ def full_rows(progress=print) -> list[Row]:
     progress("thesis full car H2 guaranteed cost ±50% (16 vertices)")
     spec = _spec("thesis_full_h2gc_50")
     art = run_design(spec)
-    design = build_design(spec)
+    # The bound's LMI varies B1 per vertex; the printed table uses the nominal B1.
+    design = build_design(dataclasses.replace(spec, uncertain_disturbance=False))
     lqr = run_design(_spec("thesis_full_lqr"))
     order = thesis_order(design.polytope, "thesis-full")
     rows = [compare("full-car H2 guaranteed-cost bound ±50%", p["bound"], round(art.bound, 2),

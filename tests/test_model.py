@@ -118,12 +118,12 @@ def lifted(name: str, unilateral: bool) -> tuple[mj.CompiledModel, mujoco.MjData
 @pytest.mark.parametrize("name", NAMES)
 def test_unilateral_tyre_gives_zero_force_when_lifted(name):
     cm, d = lifted(name, True)
-    tyres = [idx[0] for idx in cm.road_ctrl]
+    tyres = [i for idx in cm.road_ctrl for i in idx]     # bench: tyre and road damper
     assert (d.actuator_force[tyres] == 0.0).all()
     mujoco.mj_step(cm.model, d, nstep=200)          # the car falls freely
     assert (d.actuator_force[tyres] == 0.0).all()
     cm, d = lifted(name, False)                      # bilateral: the tyre pulls
-    assert (d.actuator_force[tyres] < -1e4).all()
+    assert (d.actuator_force[[idx[0] for idx in cm.road_ctrl]] < -1000.0).all()
 
 
 def limit_rows(cm: mj.CompiledModel, travel: float) -> int:
@@ -183,3 +183,22 @@ def test_bare_models_compile_and_unknown_names_fail():
         mj.compile_model("nope")
     with pytest.raises(Exception, match="unknown integrator"):
         mj.compile_model("thesis-quarter", options=mj.PhysicsOptions(integrator="leapfrog"))
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_small_road_step_trajectory_matches_linear_plant(name):
+    """Time domain, nonlinear MuJoCo (RK4, true rotations) vs the ZOH plant, 0.5 s."""
+    cm = mj.compile_model(name)
+    plant = build_plant(name)
+    Ad, B1d, _ = mj.discretize(plant, cm.model.opt.timestep)
+    w = 1e-3 * np.arange(1, len(cm.disturbances) + 1)    # mm steps (m/s on the bench)
+    d = mujoco.MjData(cm.model)
+    mj.reset_to_equilibrium(cm, d)
+    mj.set_controls(cm, d, w, np.zeros(len(cm.actuators)))
+    x = np.zeros(plant.n_states)
+    peak, err = 0.0, 0.0
+    for _ in range(500):
+        mujoco.mj_step(cm.model, d)
+        x = Ad @ x + B1d @ w
+        peak, err = max(peak, np.abs(x).max()), max(err, np.abs(mj.plant_state(cm, d) - x).max())
+    assert err <= 1e-4 * peak

@@ -34,7 +34,11 @@ def test_riccati_equals_lmi_on_nominal_h2(quarter_nominal):
     riccati = synthesize(quarter_nominal, "lqr")
     lmi = synthesize(quarter_nominal, "h2")          # Thm 3.5.1
     assert lmi.bound == pytest.approx(riccati.bound, rel=1e-6)
-    np.testing.assert_allclose(lmi.K, riccati.K, rtol=2e-4)
+    # The cost is flat (quadratic) at the optimum, so a solver gap of 1e-7 fixes the
+    # gain only to ~sqrt(1e-7); its true closed-loop norm is what must match tightly.
+    A, B, C = quarter_nominal.nominal.closed_loop(lmi.K)
+    assert analysis.h2_norm(A, B, C) == pytest.approx(riccati.bound, rel=1e-6)
+    assert np.abs(lmi.K - riccati.K).max() <= 1e-3 * np.abs(riccati.K).max()
 
 
 def test_hinf_lmi_equals_riccati_infimum():
@@ -77,7 +81,8 @@ def test_full_car_solves_optimal_after_scaling():
     assert art.verification["passed"]
 
 
-def test_failed_actuator_design_leaves_it_idle():
-    art = run_design(spec("thesis_full_h2_td_failed"))
-    K = np.array(art.K)
-    assert np.abs(K[3]).max() < 1e-6 * np.abs(K).max()
+def test_failed_actuator_without_coupling_is_infeasible():
+    # With td failed, no passive damper and K_bt = 0, wheel td hangs on its tyre
+    # spring alone: an undamped mode no gain reaches, so no strict LMI holds.
+    with pytest.raises(InfeasibleDesign, match="infeasible"):
+        run_design(spec("thesis_full_h2_td_failed"))

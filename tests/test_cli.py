@@ -1,0 +1,62 @@
+"""Expected errors: one line naming the file, key or value; exit code 2; no traceback."""
+import subprocess
+import sys
+
+import pytest
+
+from suspension_sim.cli import main
+
+GOOD = """
+[plant]
+model = "thesis-quarter"
+[plant.uncertainty]
+M_s = 0.2
+[design]
+method = "h2-guaranteed-cost"
+"""
+
+
+def run(tmp_path, text, capsys):
+    path = tmp_path / "spec.toml"
+    path.write_text(text)
+    code = main(["synth", str(path), "-o", str(tmp_path / "out.json")])
+    return code, capsys.readouterr()
+
+
+@pytest.mark.parametrize("text, needle", [
+    ("[plant\nmodel=", "malformed TOML"),
+    (GOOD.replace("thesis-quarter", "thesis-moon"), "plant.model"),
+    (GOOD.replace("M_s = 0.2", "M_x = 0.2"), "plant.uncertainty.M_x"),
+    (GOOD + "\n[plant.parameters]\nM_c = 1\n[plant]\n", "malformed TOML"),   # table defined twice
+    (GOOD.replace("[plant.uncertainty]", "[plant.parameters]\nM_c = -3.0\n[plant.uncertainty]"), "plant.parameters.M_c"),
+    (GOOD.replace('method = "h2-guaranteed-cost"', 'method = "h3"'), "design.method"),
+    (GOOD + "colour = 1\n", "design.colour"),
+    (GOOD.replace("M_s = 0.2", "M_s = 1.5"), "plant.uncertainty.M_s"),
+    (GOOD.replace('method = "h2-guaranteed-cost"', 'method = "mixed-h2-hinf"\ndisturbance = "road"\ngamma = 0.5'),
+     "infeasible"),
+])
+def test_bad_spec_is_one_line_exit_2(tmp_path, capsys, text, needle):
+    code, out = run(tmp_path, text, capsys)
+    assert code == 2
+    lines = out.err.strip().splitlines()
+    assert lines[-1].startswith("error: ") and needle in lines[-1]
+    assert "Traceback" not in out.err
+
+
+def test_missing_file(tmp_path, capsys):
+    assert main(["synth", str(tmp_path / "nope.toml")]) == 2
+    assert "file not found" in capsys.readouterr().err
+
+
+def test_synth_writes_loadable_artifact(tmp_path, capsys):
+    code, out = run(tmp_path, GOOD, capsys)
+    assert code == 0 and "verified    yes" in out.out
+    from suspension_sim.artifact import load_artifact
+    art = load_artifact(tmp_path / "out.json")
+    assert art.method == "h2-guaranteed-cost" and len(art.vertices) == 2 == len(art.vertex_norms)
+
+
+def test_console_script_exit_code(tmp_path):
+    res = subprocess.run([sys.executable, "-m", "suspension_sim.cli", "synth", str(tmp_path / "x.toml")],
+                         capture_output=True, text=True)
+    assert res.returncode == 2 and res.stderr.count("\n") == 1
