@@ -64,7 +64,12 @@ class Artifact:
         return _finite(body)
 
     def save(self, path: str | Path) -> None:
-        Path(path).write_text(json.dumps(self.to_json(), indent=1) + "\n")
+        path = Path(path)
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_text(json.dumps(self.to_json(), indent=1) + "\n")
+        except OSError as exc:
+            raise SuspensionSimError(f"cannot write artifact ({exc.strerror})", file=str(path)) from None
 
 
 def load_artifact(path: str | Path) -> Artifact:

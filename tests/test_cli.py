@@ -60,3 +60,10 @@ def test_console_script_exit_code(tmp_path):
     res = subprocess.run([sys.executable, "-m", "suspension_sim.cli", "synth", str(tmp_path / "x.toml")],
                          capture_output=True, text=True)
     assert res.returncode == 2 and res.stderr.count("\n") == 1
+
+
+def test_output_directory_is_created(tmp_path, capsys):
+    path = tmp_path / "spec.toml"
+    path.write_text(GOOD)
+    assert main(["synth", str(path), "-o", str(tmp_path / "new" / "dir" / "a.json")]) == 0
+    assert (tmp_path / "new" / "dir" / "a.json").exists()
