@@ -14,7 +14,7 @@ from .artifact import Artifact
 from .errors import InfeasibleDesign, SuspensionSimError
 from .plants import get_model, nominal_values
 from .spec import DesignSpec
-from .synthesis import DesignProblem, LinearSystem, synthesize
+from .synthesis import DesignProblem, LinearSystem, sof, synthesize
 from .uncertainty import Polytope, polytope
 from .verification import verify
 
@@ -86,9 +86,11 @@ def _measured(spec: DesignSpec, model):
 def run_design(spec: DesignSpec) -> Artifact:
     """Synthesize and verify ``spec``; an infeasible or unverified design raises."""
     design = build_design(spec)
-    result = synthesize(design.problem, spec.method, gamma=spec.gamma, sof=spec.sof)
-    report = verify(design.problem, result) if spec.method != "sof-guaranteed-cost" else \
-        __import__("suspension_sim.synthesis.sof", fromlist=["verify"]).verify(design.problem, result, spec.sof)
+    result = synthesize(design.problem, spec.method, gamma=spec.gamma, sof_spec=spec.sof)
+    if spec.method == "sof-guaranteed-cost":
+        report = sof.verify(design.problem, result, spec.sof)
+    else:
+        report = verify(design.problem, result)
     artifact = make_artifact(design, result, report)
     if not report["passed"]:
         raise InfeasibleDesign(f"design {spec.name!r} failed verification: {report['failures'][0]}",

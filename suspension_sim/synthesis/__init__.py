@@ -14,12 +14,13 @@ method                   source                              bound
 """
 from __future__ import annotations
 
-from . import h2, hinf, lqr
+from . import h2, hinf, lqr, sof
 from .problem import DesignProblem, LinearSystem
 from .result import SynthesisResult
 
 
-def synthesize(problem: DesignProblem, method: str, gamma: float | None = None, sof=None) -> SynthesisResult:
+def synthesize(problem: DesignProblem, method: str, gamma: float | None = None,
+               sof_spec=None) -> SynthesisResult:
     """Run ``method`` on ``problem``; see the module table."""
     if method == "lqr":
         return lqr.synthesize(problem)
@@ -34,8 +35,7 @@ def synthesize(problem: DesignProblem, method: str, gamma: float | None = None, 
     if method == "mixed-h2-hinf":
         return hinf.mixed(problem, gamma)
     if method == "sof-guaranteed-cost":
-        from . import sof as sof_module
-        return sof_module.synthesize(problem, sof)
+        return sof.synthesize(problem, sof_spec)
     raise ValueError(f"unknown method {method!r}")
 
 
