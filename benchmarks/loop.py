@@ -8,7 +8,12 @@ For the quarter and the full car (RK4, physics step 0.2 ms, controller every
 * ``mj_step(m, d, n)``: MuJoCo's own C loop, one simulation (the baseline);
 * ``run_batch`` on one simulation (target: <= 1.3x the baseline);
 * ``run_batch`` on 64 simulations on one thread, per simulation (target <= 1.1x),
-  and on every core (wall time per simulation, for information).
+  and on every core (wall time per simulation, for information);
+
+each with the runner's two engines: ``compiled`` (the folded law in C
+between ``mj_step`` calls, the default) and ``batch`` (numpy between
+``mujoco.batch.Batch.step`` calls, the fallback and the path of every law
+that does not fold).
 
 Costs are CPU time of this process (``time.process_time``), the best of
 ``--repeat`` runs: on a shared machine wall time mostly measures the other
@@ -56,15 +61,20 @@ def measure(name: str, artifact: str, duration: float, repeat: int) -> dict:
         mujoco.mj_step(cm.model, d, steps)
 
     many = [cm] * 64
+    runs = {"c": c_loop}
+    for engine in ("compiled", "batch"):
+        runs[f"one {engine}"] = lambda e=engine: run_batch([cm], heights, ctl, settings, engine=e)
+        runs[f"serial {engine}"] = lambda e=engine: run_batch(many, heights, ctl, settings, threads=1, engine=e)
     # interleaved, so that a burst of load elsewhere hits baseline and runner alike
-    c, one, serial = [], [], []
+    times = {name: [] for name in runs}
     for _ in range(repeat):
-        c.append(best(c_loop, 1))
-        one.append(best(lambda: run_batch([cm], heights, ctl, settings), 1))
-        serial.append(best(lambda: run_batch(many, heights, ctl, settings, threads=1), 1) / 64)
-    c, one, serial = min(c) / steps, min(one) / steps, min(serial) / steps
-    wide = best(lambda: run_batch(many, heights, ctl, settings), max(1, repeat - 1), time.perf_counter) / steps / 64
-    return {"c": c, "one": one, "serial": serial, "wide": wide}
+        for name, fn in runs.items():
+            times[name].append(best(fn, 1))
+    r = {name: min(t) / steps / (64 if name.startswith("serial") else 1) for name, t in times.items()}
+    for engine in ("compiled", "batch"):
+        r[f"wide {engine}"] = best(lambda: run_batch(many, heights, ctl, settings, engine=engine),
+                                   max(1, repeat - 1), time.perf_counter) / steps / 64
+    return r
 
 
 def main() -> None:
@@ -75,14 +85,14 @@ def main() -> None:
     duration = 0.5 if args.quick else 2.0
     print(f"RK4, physics {PHYSICS * 1e3:g} ms, control {CONTROL * 1e3:g} ms, {duration:g} s simulated; "
           f"best of {args.repeat}; CPU µs per simulated physics step (last column: wall)")
-    print(f"{'model':<12} {'mj_step C loop':>15} {'runner, 1 sim':>20} {'runner, 64 sims/1 thread':>26} "
-          f"{'64 sims, all cores':>20}")
+    print(f"{'model':<12} {'engine':<9} {'mj_step C loop':>15} {'runner, 1 sim':>20} "
+          f"{'runner, 64 sims/1 thread':>26} {'64 sims, all cores':>20}")
     for label, (name, artifact) in CASES.items():
         r = measure(name, artifact, duration, args.repeat)
-        c = r["c"] * 1e6
         cell = lambda v, target="": f"{v * 1e6:7.2f} ({v / r['c']:.2f}x{target})"
-        print(f"{label:<12} {c:15.2f} {cell(r['one'], ' ≤1.3'):>20} {cell(r['serial'], ' ≤1.1'):>26} "
-              f"{cell(r['wide']):>20}")
+        for engine in ("compiled", "batch"):
+            print(f"{label:<12} {engine:<9} {r['c'] * 1e6:15.2f} {cell(r['one ' + engine], ' ≤1.3'):>20} "
+                  f"{cell(r['serial ' + engine], ' ≤1.1'):>26} {cell(r['wide ' + engine]):>20}")
 
 
 if __name__ == "__main__":

@@ -25,6 +25,7 @@ import mujoco
 import mujoco.batch
 import numpy as np
 
+from . import compiled
 from .actuator import ActuatorSettings, ActuatorStage
 from .controllers import Controller
 from .errors import SuspensionSimError
@@ -146,13 +147,30 @@ def _state_slice(qpos: np.ndarray, n: int) -> np.ndarray | None:
     return rows[:, start:start + n]
 
 
-class _Batch:
-    """The MuJoCo side: one Batch, its bound state, and the ctrl layout."""
+class _Layout:
+    """What the loop needs to know of the models, whichever engine steps them."""
 
-    def __init__(self, models: list[CompiledModel], threads: int | None = None):
+    def __init__(self, models: list[CompiledModel]):
         first = models[0]
         m = first.model
         self.nsim = len(models)
+        self.nq, self.nv, self.na, self.nctrl = m.nq, m.nv, m.na, m.nu
+        self.qpos_eq = np.array([c.qpos_eq for c in models])
+        self.T = np.array([c.T for c in models])
+        self.feedforward = np.array([c.feedforward for c in models])
+        self.struts = list(first.actuator_ctrl)
+        self.roads = [list(idx) for idx in first.road_ctrl]
+        self.s_offset = np.zeros(m.nq + m.nv + m.na)   # raw [qpos; qvel; act] = s + s_offset
+        self.s_offset[:m.nq] = first.qpos_eq
+
+
+class _Batch(_Layout):
+    """The MuJoCo side on ``mujoco.batch.Batch``: its bound state and the ctrl layout."""
+
+    def __init__(self, models: list[CompiledModel], threads: int | None = None):
+        super().__init__(models)
+        first = models[0]
+        m = first.model
         threads = threads or min(self.nsim, os.cpu_count() or 1)
         # persistent: each simulation keeps its MjData, so its warning counters can be read
         self.batch = mujoco.batch.Batch(m, self.nsim, nthread=threads, persistent=True)
@@ -165,28 +183,41 @@ class _Batch:
         self.ctrl = self.batch.bind("ctrl")
         self.force = self.batch.bind("actuator_force")
         self.length = self.batch.bind("actuator_length")
-        self.qpos_eq = np.array([c.qpos_eq for c in models])
-        self.T = np.array([c.T for c in models])
-        self.feedforward = np.array([c.feedforward for c in models])
-        self.struts = list(first.actuator_ctrl)
-        self.roads = [list(idx) for idx in first.road_ctrl]
-        self.key_ctrl = np.array([c.model.key_ctrl[c.key] for c in models])
-        ns = m.nq + m.nv + m.na
-        self.s_offset = np.zeros(ns)   # raw [qpos; qvel; act] = s + s_offset
-        self.s_offset[:m.nq] = first.qpos_eq
-        self.row = _state_slice(self.qpos, ns)
+        self.row = _state_slice(self.qpos, m.nq + m.nv + m.na)
 
-    def state(self) -> np.ndarray:
-        return np.concatenate([self.qpos - self.qpos_eq, self.qvel, self.act], axis=1)
+    def set_initial(self, s0: np.ndarray) -> None:
+        nq, nv = self.nq, self.nv
+        self.qpos[:] += s0[:, :nq]
+        self.qvel[:] = s0[:, nq:nq + nv]
+        self.act[:] += s0[:, nq + nv:]
+        self.batch.forward()
 
-    def plant_state(self) -> np.ndarray:
-        return np.einsum("kij,kj->ki", self.T, self.state())
+    def warnings(self) -> np.ndarray:
+        return np.array([[w.number for w in self.batch.get_data(i).warning] for i in range(self.nsim)])
+
+
+class _Compiled(_Layout):
+    """The MuJoCo side as one MjData per simulation, stepped by the C loop (:mod:`.compiled`)."""
+
+    def __init__(self, models: list[CompiledModel], threads: int | None = None):
+        super().__init__(models)
+        threads = threads or min(self.nsim, os.cpu_count() or 1)
+        self.sims = compiled.CompiledSims([c.model for c in models], models[0].key, threads)
+
+    def set_initial(self, s0: np.ndarray) -> None:
+        self.sims.set_state_offsets(s0)
+
+    def warnings(self) -> np.ndarray:
+        return self.sims.warnings()
+
+
+ENGINES = ("auto", "compiled", "batch")
 
 
 def run_batch(models: list[CompiledModel], heights: np.ndarray, controller: Controller,
               settings: LoopSettings, actuator: ActuatorSettings = ActuatorSettings(),
               labels: list[str] | None = None, initial_state: np.ndarray | None = None,
-              progress=None, threads: int | None = None) -> Trajectories:
+              progress=None, threads: int | None = None, engine: str = "auto") -> Trajectories:
     """Run ``controller`` on every model of ``models`` over the road ``heights``.
 
     Parameters
@@ -205,7 +236,14 @@ def run_batch(models: list[CompiledModel], heights: np.ndarray, controller: Cont
     progress : callable, optional
         Called as ``progress(fraction)`` about every 5% of the run.
     threads : int, optional
-        Batch threads; default one per simulation, up to the CPU count.
+        Threads; default one per simulation, up to the CPU count.
+    engine : {"auto", "compiled", "batch"}
+        Who steps the simulations.  ``"compiled"``: the C loop of
+        :mod:`.compiled`, for a static law on a shared state map without delay
+        or rate limit (the folded law); ``"batch"``: numpy between
+        ``mujoco.batch.Batch`` steps; ``"auto"``: compiled where it applies
+        and is built, else batch.  Both give the same trajectories, up to
+        the rounding of the law's sums.
     """
     first = models[0]
     dt = settings.control_step
@@ -213,17 +251,24 @@ def run_batch(models: list[CompiledModel], heights: np.ndarray, controller: Cont
     N = int(round(settings.duration / dt))
     if heights.shape != (N + 1, len(first.disturbances)):
         raise ValueError(f"heights must be {(N + 1, len(first.disturbances))}, got {heights.shape}")
-    sim = _Batch(models, threads)
+    if engine not in ENGINES:
+        raise ValueError(f"engine must be one of {ENGINES}, got {engine!r}")
+    layout = _Layout(models)
+    stage = ActuatorStage(actuator, first.actuators, layout.nsim, dt)
+    plan = _Plan(layout, first, heights, controller, settings, actuator, stage, N)
+    folds = plan.folds and not settings.delay and stage.max_step is None
+    use_c = folds and engine != "batch" and not compiled.unavailable()
+    if engine == "compiled" and not use_c:
+        why = compiled.unavailable() or "the law does not fold (dynamic, delayed, rate-limited or per-simulation)"
+        raise SuspensionSimError(f"the compiled loop cannot run this: {why}", key="engine")
+    sim = (_Compiled if use_c else _Batch)(models, threads)
     if initial_state is not None:
-        _set_initial(sim, first.model, initial_state)
-    stage = ActuatorStage(actuator, first.actuators, sim.nsim, dt)
-    plan = _Plan(sim, first, heights, controller, settings, actuator, stage, N)
+        sim.set_initial(initial_state)
     rec = _Recorder(sim, N)
     status = [Status(True) for _ in range(sim.nsim)]
     alive = np.ones(sim.nsim, bool)
-    nq, nv = first.model.nq, first.model.nv
-    fast = plan.folds and not settings.delay and stage.max_step is None and sim.row is not None
-    loop = _fast_loop if fast else _loop
+    fast = folds and (use_c or sim.row is not None)
+    loop = _compiled_loop if use_c else _fast_loop if fast else _loop
     try:
         loop(sim, plan, rec, stage, settings, status, alive, N, nsub, progress)
     except _Interrupted as stop:   # keep what was simulated; the caller logs it and exits
@@ -334,6 +379,34 @@ def _fast_loop(sim, plan, rec, stage, settings, status, alive, N, nsub, progress
         raise _Interrupted(k) from None
 
 
+def _compiled_loop(sim, plan, rec, stage, settings, status, alive, N, nsub, progress) -> None:
+    """The fast loop's folded law in C (:mod:`.compiled`), in chunks of about 5% of the run.
+
+    Between chunks Python reports progress and takes Ctrl-C.
+    """
+    dt = settings.control_step
+    F, cbase = plan.fold()
+    run = sim.sims.loop(N=N, nsub=nsub, dt=dt, runaway=settings.runaway, check_every=_CHECK_EVERY, F=F,
+                        c=cbase, s_offset=sim.s_offset, T=np.ascontiguousarray(sim.T), rec_s=rec.s,
+                        rec_ctrl=rec.ctrl, rec_force=rec.force, rec_length=rec.length)
+    every = max(1, N // 20)
+    done = 0   # samples whose states (and inputs, below N) are all recorded
+    try:
+        while done <= N:
+            k1 = min(done + every, N + 1)
+            run.run(done, k1)
+            done = k1
+            if progress is not None:
+                progress(min(done, N) / N)
+    except KeyboardInterrupt:
+        raise _Interrupted(max(done - 1, 0)) from None
+    finally:
+        run.close()
+        for i in np.flatnonzero(run.stopped_at >= 0):
+            status[i] = _stopped(run.stopped_at[i] * dt, int(run.reason[i]), settings.runaway)
+            alive[i] = False
+
+
 class _Plan:
     """Everything about the loop that can be computed before it starts.
 
@@ -373,7 +446,7 @@ class _Plan:
         self.faults = bool(actuator.faults)
         self.folds = self.shared and not law.dynamic
         self.dynamic = dyn
-        nctrl = sim.ctrl.shape[1]
+        nctrl = sim.nctrl
         self.place = np.zeros((nu, nctrl))
         self.place[np.arange(nu), sim.struts] = 1.0
         base = np.zeros((N, sim.nsim, nctrl))
@@ -405,13 +478,13 @@ class _Plan:
         self.xi = self.xi @ law.A.T + y @ law.B.T
 
 
-def _check_warnings(sim: _Batch, status: list[Status], t: float) -> None:
+def _check_warnings(sim, status: list[Status], t: float) -> None:
     """A simulation that raised any MuJoCo warning is not ok, whatever its state looks like."""
+    counts = sim.warnings()
     for i in range(sim.nsim):
         if not status[i].ok:
             continue
-        raised = [(mujoco.mjtWarning(j).name, w.number) for j, w in enumerate(sim.batch.get_data(i).warning)
-                  if w.number]
+        raised = [(mujoco.mjtWarning(j).name, int(n)) for j, n in enumerate(counts[i]) if n]
         if raised:
             what = ", ".join(f"{name} x{n}" for name, n in raised)
             status[i] = Status(False, t, f"MuJoCo warning: {what}")
@@ -426,13 +499,6 @@ def _fault_factors(stage, actuator, N, dt, nu) -> tuple[np.ndarray, np.ndarray]:
     return dyn, stat
 
 
-def _set_initial(sim: _Batch, m: mujoco.MjModel, s0: np.ndarray) -> None:
-    sim.qpos[:] += s0[:, :m.nq]
-    sim.qvel[:] = s0[:, m.nq:m.nq + m.nv]
-    sim.act[:] += s0[:, m.nq + m.nv:]
-    sim.batch.forward()
-
-
 def _check(sim, s, alive, status, t, runaway) -> None:
     """Stop simulations that diverged, or that MuJoCo reset after a warning (their clock went back)."""
     x = np.einsum("kij,kj->ki", sim.T, s)
@@ -440,11 +506,20 @@ def _check(sim, s, alive, status, t, runaway) -> None:
     bad = alive & ~(finite & (np.abs(x).max(axis=1, initial=0.0) <= runaway))
     reset = alive & ~bad & (np.abs(sim.time.reshape(-1) - t) > 1e-9)
     for i in np.flatnonzero(bad):
-        what = "non-finite state" if not finite[i] else f"a plant state beyond {runaway:g}"
-        status[i] = Status(False, t, f"diverged: {what}")
+        status[i] = _stopped(t, _NON_FINITE if not finite[i] else _RUNAWAY, runaway)
     for i in np.flatnonzero(reset):
-        status[i] = Status(False, t, "stopped: MuJoCo warning (bad acceleration); it reset the simulation")
+        status[i] = _stopped(t, _RESET, runaway)
     alive &= ~(bad | reset)
+
+
+_NON_FINITE, _RUNAWAY, _RESET = 1, 2, 3   # as _closedloop.c's reason codes
+
+
+def _stopped(t: float, reason: int, runaway: float) -> Status:
+    text = {_NON_FINITE: "diverged: non-finite state",
+            _RUNAWAY: f"diverged: a plant state beyond {runaway:g}",
+            _RESET: "stopped: MuJoCo warning (bad acceleration); it reset the simulation"}[reason]
+    return Status(False, t, text)
 
 
 class _Recorder:
@@ -454,10 +529,10 @@ class _Recorder:
         n, nu = sim.nsim, len(sim.struts)
         self.s = np.zeros((N + 1, n, sim.T.shape[2]))
         self.command = np.zeros((N, n, nu))
-        self.ctrl = np.zeros((N,) + sim.ctrl.shape)
+        self.ctrl = np.zeros((N, n, sim.nctrl))
         self.limited = np.zeros(self.command.shape, bool)
-        self.force = np.zeros((N,) + sim.force.shape)
-        self.length = np.zeros((N,) + sim.length.shape)
+        self.force = np.zeros((N, n, sim.nctrl))
+        self.length = np.zeros((N, n, sim.nctrl))
 
     def unfold(self, plan, sim) -> None:
         """After the fast loop: raw states back to ``s``, and the commands it never formed."""

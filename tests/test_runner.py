@@ -23,6 +23,7 @@ from suspension_sim.config import Table
 from suspension_sim.road import WheelGeometry, parse_road
 from suspension_sim.runner import LoopSettings, run_batch
 from suspension_sim.spec import load_spec
+from suspension_sim.errors import SuspensionSimError
 
 ROOT = Path(__file__).resolve().parent.parent
 DT = 1e-3
@@ -268,14 +269,15 @@ def test_large_angles_depart_from_the_linear_plant_at_second_order():
     assert 3 < errors[2] / errors[1] < 8        # relative error grows in proportion to amplitude
 
 
-def test_divergent_simulation_is_stopped_and_the_others_go_on():
+@pytest.mark.parametrize("engine", ["compiled", "batch"])
+def test_divergent_simulation_is_stopped_and_the_others_go_on(engine):
     opts = mj.PhysicsOptions(unilateral_tyre=False, travel_limits=False, passive=True)
     stable = mj.compile_model("thesis-quarter", nominal_values("thesis-quarter", {"C_s": 6000.0}), opts)
     unstable = mj.compile_model("thesis-quarter", nominal_values("thesis-quarter", {"C_s": 500.0}), opts)
     K = np.array([[0.0, 0.0, 0.0, 3000.0]])    # negative absolute body damping
     N = 5000
     tr = run_batch([stable, unstable], step_heights(1, N, 0.01), StateFeedback(K, None),
-                   LoopSettings(duration=5.0, control_step=DT), labels=["stable", "unstable"])
+                   LoopSettings(duration=5.0, control_step=DT), labels=["stable", "unstable"], engine=engine)
     assert tr.status[0].ok
     assert not tr.status[1].ok and "diverged" in tr.status[1].reason
     assert tr.status[1].stopped_at < 5.0
@@ -313,20 +315,21 @@ def test_one_sample_delay_matches_the_delayed_linear_loop():
     assert rel(x_lin, x_now) > 1e-3            # and the delay matters
 
 
-def test_mujoco_warning_stops_the_simulation_even_without_runaway_check(tmp_path, monkeypatch):
+@pytest.mark.parametrize("engine", ["compiled", "batch"])
+def test_mujoco_warning_stops_the_simulation_even_without_runaway_check(tmp_path, monkeypatch, engine):
     monkeypatch.chdir(tmp_path)   # MuJoCo writes MUJOCO_LOG.TXT on a warning
     opts = mj.PhysicsOptions(unilateral_tyre=False, travel_limits=False, passive=True)
     stable = mj.compile_model("thesis-quarter", nominal_values("thesis-quarter", {"C_s": 6000.0}), opts)
     unstable = mj.compile_model("thesis-quarter", nominal_values("thesis-quarter", {"C_s": 500.0}), opts)
     K = np.array([[0.0, 0.0, 0.0, 3000.0]])
     tr = run_batch([stable, unstable], step_heights(1, 20000, 0.01), StateFeedback(K, None),
-                   LoopSettings(duration=20.0, control_step=DT, runaway=np.inf))
+                   LoopSettings(duration=20.0, control_step=DT, runaway=np.inf), engine=engine)
     assert tr.status[0].ok
     assert not tr.status[1].ok and "MuJoCo warning" in tr.status[1].reason
 
 
-@pytest.mark.parametrize("delay", [False, True])   # the folded fast loop and the general one
-def test_ctrl_c_keeps_what_was_simulated(delay):
+@pytest.mark.parametrize("delay,engine", [(False, "compiled"), (False, "batch"), (True, "batch")])
+def test_ctrl_c_keeps_what_was_simulated(delay, engine):
     cm = mj.compile_model("thesis-quarter")
     ctl = controller_for(artifact("thesis_quarter_lqr"), cm)
 
@@ -335,7 +338,7 @@ def test_ctrl_c_keeps_what_was_simulated(delay):
             raise KeyboardInterrupt
 
     tr = run_batch([cm, cm], step_heights(1, 1000, 1e-3), ctl,
-                   LoopSettings(duration=1.0, control_step=DT, delay=delay), progress=interrupt)
+                   LoopSettings(duration=1.0, control_step=DT, delay=delay), progress=interrupt, engine=engine)
     assert tr.interrupted
     assert all(not st.ok and st.reason == "interrupted" for st in tr.status)
     n = len(tr.t) - 1
@@ -343,3 +346,54 @@ def test_ctrl_c_keeps_what_was_simulated(delay):
     assert tr.x.shape[1] == n + 1 and tr.command.shape[1] == n and tr.strut_force.shape[1] == n
     x_lin, _ = linear_response(cm, ctl, step_heights(1, n, 1e-3), DT, delay=delay)
     assert rel(tr.x[0], x_lin) <= 1e-5
+
+
+ENGINE_CASES = {   # model: artifact, a mass; each run with a derating, a failure and an initial offset
+    "thesis-quarter": ("thesis_quarter_h2gc_20", "M_s"),
+    "thesis-half": ("thesis_half_h2gc_20", "M_c"),
+    "thesis-full": ("thesis_full_h2gc_50", "M_c"),
+    "quanser-bench": ("paper_bench_sof", "M_s"),
+}
+
+
+@pytest.mark.parametrize("name", list(ENGINE_CASES))
+def test_compiled_loop_equals_the_batch_loop(name):
+    """The C loop and numpy between ``Batch.step`` calls run the same folded law on the same physics."""
+    art, mass = ENGINE_CASES[name]
+    nominal = mj.compile_model(name)
+    heavy = mj.compile_model(name, nominal_values(name, {mass: 1.3 * nominal.values[mass]}))
+    ctl = controller_for(artifact(art), nominal)
+    first = nominal.actuators[0]
+    faults = ActuatorSettings(faults=(Fault(actuator=first, time=0.2, efficiency=0.5),
+                                      Fault(actuator=nominal.actuators[-1], time=0.35, efficiency=0.0)))
+    s0 = np.zeros((2, nominal.model.nq + nominal.model.nv + nominal.model.na))
+    s0[:, nominal.model.nq] = 0.05             # a first velocity
+    N = 500
+    heights = step_heights(len(nominal.disturbances), N, 2e-3)
+    heights[0] = 0.0                           # the bench's road stage ramps over the first step
+    settings = LoopSettings(duration=0.5, control_step=DT, noise=1e-4, seed=3, controller_start=0.05)
+    fractions = {"compiled": [], "batch": []}
+    runs = {engine: run_batch([nominal, heavy], heights, ctl, settings, faults, initial_state=s0,
+                              progress=fractions[engine].append, engine=engine)
+            for engine in ("compiled", "batch")}
+    a, b = runs["compiled"], runs["batch"]
+    assert a.status == b.status and all(st.ok for st in a.status)
+    fields = ("x", "qpos", "qvel", "command", "ctrl", "strut_force", "tyre_force") + (("act",) if a.act.size else ())
+    for field in fields:
+        assert rel(getattr(a, field), getattr(b, field)) <= 1e-12, field
+    assert rel(a.x[1], a.x[0]) > 1e-3          # the two parameter points differ
+    assert fractions["compiled"][-1] == 1.0 and len(fractions["compiled"]) >= 10
+
+
+def test_compiled_engine_refuses_a_law_it_cannot_fold():
+    cm = mj.compile_model("thesis-quarter")
+    ctl = controller_for(artifact("thesis_quarter_lqr"), cm)
+    with pytest.raises(SuspensionSimError, match="compiled loop cannot run this"):
+        run_batch([cm], step_heights(1, 10, 1e-3), ctl, LoopSettings(duration=0.01, control_step=DT, delay=True),
+                  engine="compiled")
+
+
+def test_the_compiled_loop_is_built_in_this_install():
+    """``pip install`` builds ``_closedloop.c`` where a C compiler exists, as on CI; else the runner is 1.5-2x slower."""
+    from suspension_sim import compiled
+    assert compiled.unavailable() == ""

@@ -1,0 +1,161 @@
+"""The runner's static-law loop in C (``_closedloop.c``), through ctypes.
+
+Each simulation is one :class:`mujoco.MjData`, as in a persistent
+``mujoco.batch.Batch``; the C loop steps it with MuJoCo's own ``mj_step``
+and applies the folded law between control samples, so no Python runs
+between physics steps.  ctypes releases the GIL for the call, so threads run
+disjoint groups of simulations on the cores.
+
+The extension is optional (``setup.py``); :func:`unavailable` says why it
+cannot be used, and the runner then uses its numpy loop.
+"""
+from __future__ import annotations
+
+import ctypes
+import importlib
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+_P = ctypes.POINTER
+_D = _P(ctypes.c_double)
+_I = _P(ctypes.c_int)
+
+
+class _Sim(ctypes.Structure):
+    _fields_ = [("m", ctypes.c_void_p), ("d", ctypes.c_void_p), ("qpos", _D), ("qvel", _D), ("act", _D),
+                ("ctrl", _D), ("force", _D), ("length", _D)]
+
+
+class _Loop(ctypes.Structure):
+    _fields_ = [("step", ctypes.c_void_p), ("get_state", ctypes.c_void_p), ("time_sig", ctypes.c_int),
+                ("N", ctypes.c_int), ("nsub", ctypes.c_int),
+                ("nsim", ctypes.c_int), ("nq", ctypes.c_int), ("nv", ctypes.c_int), ("na", ctypes.c_int),
+                ("nctrl", ctypes.c_int), ("nact", ctypes.c_int), ("nx", ctypes.c_int),
+                ("check_every", ctypes.c_int), ("dt", ctypes.c_double), ("runaway", ctypes.c_double),
+                ("F", _D), ("c", _D), ("s_offset", _D), ("T", _D), ("rec_s", _D), ("rec_ctrl", _D),
+                ("rec_force", _D), ("rec_length", _D), ("stopped_at", _I), ("reason", _I)]
+
+
+REASONS = {1: "non-finite state", 2: "runaway", 3: "reset"}
+
+
+def _load() -> tuple[ctypes.CDLL | None, ctypes.CDLL | None, str]:
+    try:
+        module = importlib.import_module("suspension_sim._closedloop")
+    except ImportError as exc:
+        return None, None, f"the C extension is not built ({exc}); reinstall with a C compiler"
+    lib = ctypes.CDLL(module.__file__)
+    lib.cl_run.argtypes = [_P(_Loop), _P(_Sim), ctypes.c_int, ctypes.c_int, ctypes.c_int, ctypes.c_int]
+    lib.cl_run.restype = ctypes.c_int
+    for name in ("cl_sizeof_loop", "cl_sizeof_sim"):
+        getattr(lib, name).restype = ctypes.c_size_t
+    if lib.cl_sizeof_loop() != ctypes.sizeof(_Loop) or lib.cl_sizeof_sim() != ctypes.sizeof(_Sim):
+        return None, None, "the C extension's structs do not match compiled.py; rebuild it"
+    paths = sorted(Path(mujoco.__file__).parent.glob("libmujoco.so*")) + \
+        sorted(Path(mujoco.__file__).parent.glob("libmujoco*.dylib"))
+    if not paths:
+        return None, None, "MuJoCo's shared library was not found beside the mujoco package"
+    return lib, ctypes.CDLL(str(paths[0])), ""
+
+
+_LIB, _MUJOCO, _WHY = _load()
+
+
+def unavailable() -> str:
+    """Why the compiled loop cannot run here, or ``""`` if it can."""
+    return _WHY
+
+
+def _ptr(a: np.ndarray, kind=_D):
+    return a.ctypes.data_as(kind)
+
+
+class CompiledSims:
+    """One :class:`mujoco.MjData` per model, at its equilibrium keyframe, and the C loop over them.
+
+    Parameters
+    ----------
+    models : list of mujoco.MjModel
+    key : int
+        The keyframe to reset to.
+    threads : int
+        Threads to split the simulations over.
+    """
+
+    def __init__(self, models: list[mujoco.MjModel], key: int, threads: int):
+        if _WHY:
+            raise RuntimeError(_WHY)
+        self.models = models
+        self.datas = [mujoco.MjData(m) for m in models]
+        for m, d in zip(models, self.datas):
+            mujoco.mj_resetDataKeyframe(m, d, key)
+            mujoco.mj_forward(m, d)
+        self.threads = max(1, min(threads, len(models)))
+        self._sims = (_Sim * len(models))()
+        for s, m, d in zip(self._sims, models, self.datas):
+            s.m, s.d = m._address, d._address
+            s.qpos, s.qvel, s.act, s.ctrl = _ptr(d.qpos), _ptr(d.qvel), _ptr(d.act), _ptr(d.ctrl)
+            s.force, s.length = _ptr(d.actuator_force), _ptr(d.actuator_length)
+
+    def set_state_offsets(self, s0: np.ndarray) -> None:
+        """Add ``s0`` (``(nsim, nq + nv + na)``) to ``[qpos; qvel; act]``, then forward."""
+        for m, d, row in zip(self.models, self.datas, s0):
+            d.qpos[:] += row[:m.nq]
+            d.qvel[:] = row[m.nq:m.nq + m.nv]
+            d.act[:] += row[m.nq + m.nv:]
+            mujoco.mj_forward(m, d)
+
+    def warnings(self) -> np.ndarray:
+        """``(nsim, mjNWARNING)`` warning counters."""
+        return np.array([[w.number for w in d.warning] for d in self.datas])
+
+    def loop(self, *, N, nsub, dt, runaway, check_every, F, c, s_offset, T, rec_s, rec_ctrl, rec_force,
+             rec_length) -> "_Run":
+        """Bind the arrays of one run; :meth:`_Run.run` then steps samples ``[k0, k1)``."""
+        m = self.models[0]
+        return _Run(self, N=N, nsub=nsub, dt=dt, runaway=runaway, check_every=check_every,
+                    nq=m.nq, nv=m.nv, na=m.na, nctrl=m.nu, nx=T.shape[1],
+                    arrays=dict(F=F, c=c, s_offset=s_offset, T=T, rec_s=rec_s, rec_ctrl=rec_ctrl,
+                                rec_force=rec_force, rec_length=rec_length))
+
+
+class _Run:
+    def __init__(self, sims: CompiledSims, *, N, nsub, dt, runaway, check_every, nq, nv, na, nctrl, nx,
+                 arrays):
+        n = len(sims.models)
+        self.sims = sims
+        for name, a in arrays.items():
+            if not (a.flags.c_contiguous and a.dtype == np.float64):
+                raise ValueError(f"{name} must be C-contiguous float64")
+        self.arrays = arrays     # kept alive while C holds their addresses
+        self.stopped_at = np.full(n, -1, np.intc)
+        self.reason = np.zeros(n, np.intc)
+        L = _Loop(step=ctypes.cast(_MUJOCO.mj_step, ctypes.c_void_p),
+                  get_state=ctypes.cast(_MUJOCO.mj_getState, ctypes.c_void_p),
+                  time_sig=int(mujoco.mjtState.mjSTATE_TIME), N=N, nsub=nsub, nsim=n, nq=nq, nv=nv,
+                  na=na, nctrl=nctrl, nact=nctrl, nx=nx, check_every=check_every, dt=dt, runaway=runaway)
+        for name, a in arrays.items():
+            setattr(L, name, _ptr(a))
+        L.stopped_at, L.reason = _ptr(self.stopped_at, _I), _ptr(self.reason, _I)
+        self.L = L
+        t = sims.threads
+        bounds = np.linspace(0, n, t + 1).round().astype(int)
+        self.groups = [(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
+        self.pool = ThreadPoolExecutor(len(self.groups)) if len(self.groups) > 1 else None
+
+    def run(self, k0: int, k1: int) -> None:
+        """Control samples ``[k0, k1)`` of every simulation (``k1 <= N + 1``)."""
+        L, sims = ctypes.byref(self.L), self.sims._sims
+        if self.pool is None:
+            _LIB.cl_run(L, sims, 0, len(sims), k0, k1)
+            return
+        jobs = [self.pool.submit(_LIB.cl_run, L, sims, a, b, k0, k1) for a, b in self.groups]
+        for job in jobs:
+            job.result()
+
+    def close(self) -> None:
+        if self.pool is not None:
+            self.pool.shutdown()
