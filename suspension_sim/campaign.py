@@ -12,6 +12,8 @@ A campaign file (TOML, every key checked; paths relative to the file)::
                    "../controllers/thesis_half_hinfgc_20.toml"] # or design specs (.toml): synthesized once
     baselines = true          # add "passive" and the model's LQR artifact (controllers/<model>_lqr.json)
     seed = 0                  # interior samples
+    worst_logs = 0            # MCAP logs of each controller's N worst runs, in DIR/worst/ (see below)
+    worst_by = "peak_body_acceleration"   # what "worst" ranks by: one of WORST_METRICS
     [points]
     nominal = true
     vertices = true           # every vertex of the polytope
@@ -58,6 +60,53 @@ Baselines without a certificate (passive) have no bound.
 ``distance`` is a point's largest relative deviation from nominal,
 ``max_i |v_i / nominal_i - 1|``; the summaries give, per controller, the
 smallest distance at which a run diverged.
+
+The passive baseline and faults: a fault scales the strut's *dynamic*
+command, and with ``static = true`` its static force too (see
+:mod:`suspension_sim.actuator`).  The passive suspension has no command,
+and its springs carry the weight (its static force is 0), so no fault case
+can change its run.  It therefore runs each fault case it cannot feel once,
+as the fault-free case: its rows have an empty ``fault_actuator`` (and
+``fault_efficiency = 1``), one per point, road and physics case, instead of
+one per fault case.  A fault case is kept for it only if it removes a
+non-zero static force (:func:`static_force_lost`), which no shipped
+passive model has; the campaign's notes say how many cases were folded.
+
+Worst-run logs (``worst_logs = N`` or ``suspension-sim campaign --worst N``):
+after the campaign, each controller's N worst runs (over all its points,
+roads, fault and physics cases) are re-simulated, in this process, and
+logged, one MCAP file each, ``DIR/worst/<controller>_<job>.mcap``, with
+``DIR/worst/index.csv`` listing the current selection by rank.  **Worst**
+(:func:`worst_rows`): runs that diverged or were stopped (``stable``
+false) first, then the largest ``worst_by`` (default the peak body
+acceleration, which every run has, and which bump-stop impacts, tyre
+lift-off and actuator saturation all show up in); a run without a value
+of ``worst_by`` (``measured_cost`` of the passive or a non-step design)
+ranks after those with one, and ties (and those) go by peak body
+acceleration, then results order.  Each run is expressed as a scenario
+(the campaign's base with the point's values as ``[model.parameters]``
+and no polytope, the variant's road, faults and physics, the controller's
+artifact) and run through the ``suspension-sim run`` path
+(:func:`~suspension_sim.scenario.build_run`, ``run_batch``,
+:func:`~suspension_sim.log.write_run`), so the log carries that scenario
+(as JSON) and the artifact, opens with ``suspension-sim inspect`` and is
+re-simulated bit for bit by ``suspension-sim replay``.  Its one simulation
+is labelled ``nominal`` (the scenario's only point); the log's scenario
+description names the campaign point, controller and job.  The re-run is
+checked against its results row: ``stable``, ``status`` and ``bound_held``
+exactly, every metric, ``iso_wk_rms``, ``measured_cost`` and
+``cost_energy`` within ``REPRODUCE_RTOL`` relative (``index.csv`` gives the
+largest relative difference; the CLI exits 1 if a run is not reproduced).
+The tolerance because the campaign ran the simulation in a batch of all
+its points: the loop forms the state feedback as matrix products over
+every simulation's row, which round differently from a batch of one (in
+the last bits: up to 6e-15 relative seen, on the quarter car's LQR
+batches of 44).  A campaign with
+measurement noise cannot be re-run one simulation at a time (the runner
+draws the noise for the whole batch), so ``worst_logs`` with
+``[controller] noise`` is an error.  Finished logs are kept on a rerun
+(their logged metrics are checked against the row); a torn one is
+written again.
 """
 from __future__ import annotations
 
@@ -72,7 +121,7 @@ import math
 import os
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
@@ -91,6 +140,14 @@ COLUMNS = ("job", "batch", "controller", "point", "point_kind", "distance", "roa
 SUMMARY_METRICS = ("peak_body_acceleration", "rms_body_acceleration", "iso_wk_rms", "peak_travel",
                    "dynamic_load_ratio", "lift_off_time", "peak_actuator_force", "saturation_time",
                    "measured_cost")
+
+WORST_METRICS = ("peak_body_acceleration", "rms_body_acceleration", "iso_wk_rms", "peak_travel",
+                 "peak_tyre_deflection", "dynamic_load_ratio", "lift_off_time", "peak_actuator_force",
+                 "rms_actuator_force", "saturation_time", "measured_cost", "cost_energy")
+# a worst-run re-run against its results row: a batch of one rounds unlike the campaign's (module docstring)
+REPRODUCE_RTOL, REPRODUCE_ATOL = 1e-9, 1e-12
+REPRODUCED_FIELDS = (*METRIC_FIELDS, "iso_wk_rms", "measured_cost", "cost_energy")
+EXACT_FIELDS = ("stable", "status", "bound_held")
 
 SIMULATIONS_RUN = 0   # simulations this process has run (tests check resume with it)
 
@@ -137,10 +194,19 @@ class Campaign:
     road_keys: tuple[str, ...]
     seed: int
     notes: list[str] = field(default_factory=list)
+    worst_logs: int = 0
+    worst_by: str = "peak_body_acceleration"
+    passive_variants: list[Variant] | None = None   # None: the passive runs every variant
+
+    def variants_for(self, ctl: ControllerEntry) -> list[Variant]:
+        """The variants ``ctl`` runs: all, but the passive one folds the fault cases it cannot feel."""
+        if ctl.kind == "passive" and self.passive_variants is not None:
+            return self.passive_variants
+        return self.variants
 
     @property
     def n_batches(self) -> int:
-        return len(self.controllers) * len(self.variants)
+        return sum(len(self.variants_for(ctl)) for ctl in self.controllers)
 
     @property
     def n_simulations(self) -> int:
@@ -189,15 +255,80 @@ def parse_campaign(data: Mapping[str, Any], name: str = "campaign", file: str | 
     faults_tab = top.table("faults")
     physics_tab = top.table("physics")
     variants, road_keys = _variants(base, roads_tab, faults_tab, physics_tab, file)
+    worst_logs = top.get("worst_logs", int, 0)
+    worst_by = top.get("worst_by", str, "peak_body_acceleration", choices=WORST_METRICS)
     top.done()
     for v in variants:   # validate every road, fault and physics combination before running any
-        data_v = _scenario_data(base, v, ControllerEntry("passive", "passive"))
+        data_v = _scenario_data(base, v, PASSIVE)
         try:
             parse_scenario(data_v, name, base_file)
         except SuspensionSimError as exc:
             raise SuspensionSimError(exc.message, file=file, key=_campaign_key(exc.key)) from None
-    return Campaign(name, file, description, base, model, controllers, points, params, variants,
-                    road_keys, seed, notes)
+    passive_variants = None
+    if any(ctl.kind == "passive" for ctl in controllers):
+        passive_variants = _passive_variants(base, variants, points, name, base_file)
+        folded = len(variants) - len(passive_variants)
+        if folded:
+            notes.append(f"passive: its {len(variants)} road/fault/physics case(s) run as {len(passive_variants)}: "
+                         f"with no command and no static force a fault cannot change it (its rows have an empty "
+                         f"fault_actuator)")
+    c = Campaign(name, file, description, base, model, controllers, points, params, variants,
+                 road_keys, seed, notes, worst_logs, worst_by, passive_variants)
+    check_worst(c, worst_logs, key="worst_logs")
+    return c
+
+
+PASSIVE = ControllerEntry("passive", "passive")
+
+
+def check_worst(c: Campaign, n: int, key: str = "worst_logs") -> None:
+    """Raise the one-line error for a worst-log count ``n`` that cannot be honoured."""
+    file = c.file if key == "worst_logs" else None   # a command-line flag is not in the file
+    if n < 0:
+        raise SuspensionSimError(f"must be >= 0, got {n}", file=file, key=key)
+    noise = np.atleast_1d(np.asarray(c.base["controller"].get("noise", 0.0), float))
+    if n and np.any(noise != 0):
+        raise SuspensionSimError("cannot log single runs of a campaign with measurement noise (the noise is "
+                                 "drawn for the whole batch, so a run alone would not reproduce its row)",
+                                 file=file, key=key)
+
+
+def _passive_variants(base, variants, points, name, base_file) -> list[Variant]:
+    """``variants`` with every fault case the passive suspension cannot feel replaced by the fault-free
+    case, without repeats (see the module docstring)."""
+    out: list[Variant] = []
+    for v in variants:
+        if v.faults and not _passive_feels(base, v, points, name, base_file):
+            v = replace(v, faults=(), fault_label=None)
+        if v not in out:
+            out.append(v)
+    return out
+
+
+def _passive_feels(base, v: Variant, points, name, base_file) -> bool:
+    """Whether a fault of ``v`` changes the passive run: only by removing a static force it has."""
+    from .scenario import parse_scenario
+
+    if not any(f.get("static", False) for f in v.faults):
+        return False   # a derated command of 0 is 0: only the static force could change
+    s = parse_scenario(_scenario_data(base, v, PASSIVE), name, base_file)
+    models = [_compiled(s.model, tuple(sorted(p.values.items())), s.physics) for p in points]
+    return static_force_lost(v.faults, models)
+
+
+def static_force_lost(faults, models) -> bool:
+    """Whether ``faults`` (fault tables) remove a non-zero static strut force of any of ``models``.
+
+    A fault with ``static = true`` and efficiency ``e`` scales the static force (the feedforward) by
+    ``e``; the passive variant's springs carry the weight, so its feedforward is 0 and nothing is lost.
+    """
+    for f in faults:
+        if not f.get("static", False) or f.get("efficiency", 0.0) == 1.0:
+            continue
+        for m in models:
+            if m.feedforward[list(m.actuators).index(f["actuator"])] != 0.0:
+                return True
+    return False
 
 
 def _campaign_key(key: str | None) -> str | None:
@@ -471,43 +602,41 @@ def _file_hash(path: str | None) -> str:
 
 def jobs(c: Campaign) -> list[dict]:
     """One picklable job per batch: (controller, variant) over every point."""
-    out = []
-    for ctl in c.controllers:
-        ctl_id = {"name": ctl.name, "kind": ctl.kind, "artifact": _file_hash(ctl.path)}
-        for v in c.variants:
-            data = _scenario_data(c.base, v, ctl)
-            batch = _hash({"controller": ctl_id, "scenario": {k: val for k, val in data.items() if k != "controller"},
-                           "loop": data["controller"] | {"path": None}})
-            keys = [_hash({"batch": batch, "values": p.values}) for p in c.points]
-            out.append({
-                "batch": batch, "keys": keys, "data": data, "file": c.file, "name": c.name,
-                "controller": ctl.name, "points": [(p.label, p.kind, dict(p.values), p.distance) for p in c.points],
-                "parameters": list(c.parameters), "road_keys": list(c.road_keys),
-                "road_swept": dict(v.road_swept), "fault_label": v.fault_label,
-                "physics": {k: v.physics.get(k, True) for k in PHYSICS_SWITCHES},
-                "threads": 1,
-                # the artifact itself travels with the job: Dask workers need no shared file system
-                "artifact": json.loads(Path(ctl.path).read_text()) if ctl.path else None,
-            })
-    return out
+    return [make_job(c, ctl, v) for ctl in c.controllers for v in c.variants_for(ctl)]
+
+
+def make_job(c: Campaign, ctl: ControllerEntry, v: Variant) -> dict:
+    """The job of controller ``ctl`` on variant ``v`` (any variant: tests run folded passive cases too)."""
+    ctl_id = {"name": ctl.name, "kind": ctl.kind, "artifact": _file_hash(ctl.path)}
+    data = _scenario_data(c.base, v, ctl)
+    batch = _hash({"controller": ctl_id, "scenario": {k: val for k, val in data.items() if k != "controller"},
+                   "loop": data["controller"] | {"path": None}})
+    keys = [_hash({"batch": batch, "values": p.values}) for p in c.points]
+    return {
+        "batch": batch, "keys": keys, "data": data, "file": c.file, "name": c.name,
+        "controller": ctl.name, "points": [(p.label, p.kind, dict(p.values), p.distance) for p in c.points],
+        "parameters": list(c.parameters), "road_keys": list(c.road_keys),
+        "road_swept": dict(v.road_swept), "fault_label": v.fault_label,
+        "physics": {k: v.physics.get(k, True) for k in PHYSICS_SWITCHES},
+        "threads": 1,
+        # the artifact itself travels with the job: Dask workers need no shared file system
+        "artifact": json.loads(Path(ctl.path).read_text()) if ctl.path else None,
+    }
 
 
 def run_job(job: dict) -> list[dict]:
     """Run one batch; return its rows.  Runs in any process (local pool or Dask worker)."""
     global SIMULATIONS_RUN
-    from . import iso2631, metrics
-    from .model import probes
-    from .runner import run_batch
     from .artifact import from_json
     from .controllers import from_artifact
+    from .runner import run_batch
     from .scenario import _make_controller, _wheels_and_road, parse_scenario
 
     s = parse_scenario(job["data"], job["name"], job["file"])
     models = [_compiled(s.model, tuple(sorted(values.items())), s.physics) for _, _, values, _ in job["points"]]
     _, road = _wheels_and_road(s)
     N = int(round(s.loop.duration / s.loop.control_step))
-    dt = s.loop.control_step
-    heights = np.asarray(road.heights(np.arange(N + 1) * dt), float)
+    heights = np.asarray(road.heights(np.arange(N + 1) * s.loop.control_step), float)
     if job.get("artifact") is not None:
         artifact = from_json(job["artifact"], job["data"]["controller"].get("path"))
         controller = from_artifact(artifact, s.model, models[0].states, models[0].actuators,
@@ -519,6 +648,28 @@ def run_job(job: dict) -> list[dict]:
     if tr.interrupted:    # Ctrl-C: the batch is not finished, so it must not be recorded as such
         raise KeyboardInterrupt
     SIMULATIONS_RUN += len(models)
+    return job_rows(job, s, road, artifact, models, tr)
+
+
+def job_rows(job: dict, s, road, artifact, models, tr) -> list[dict]:
+    """The results rows of ``job``'s simulations ``tr`` (one per point of the job).
+
+    Parameters
+    ----------
+    job : dict
+        The job (its points, keys and labels name the rows).
+    s : Scenario
+        The batch's scenario (model, road table for the step scale).
+    road : Road
+    artifact : Artifact or None
+    models : list of CompiledModel
+        One per point.
+    tr : Trajectories
+    """
+    from . import iso2631, metrics
+    from .model import probes
+
+    dt = tr.control_step
     pr = [probes(m) for m in models]
     table = metrics.compute(tr, pr)
     acc = np.diff(tr.qvel[:, :, pr[0].heave_dof], axis=1) / dt
@@ -606,12 +757,19 @@ class Outcome:
     skipped: int        # simulations found finished
     summaries: dict
     seconds: float
+    worst: list[dict] = field(default_factory=list)   # the worst-run logs (see write_worst_logs)
 
 
 def run_campaign(c: Campaign, out_dir: str | Path, scheduler: str | None = None, workers: int | None = None,
                  progress: Callable[[int, int, float], None] | None = None, plots: bool = True,
-                 say: Callable[[str], None] = lambda msg: None) -> Outcome:
-    """Run every batch of ``c`` not yet in ``out_dir/results.csv``; write results, summaries and plots."""
+                 say: Callable[[str], None] = lambda msg: None, worst: int | None = None) -> Outcome:
+    """Run every batch of ``c`` not yet in ``out_dir/results.csv``; write results, summaries and plots.
+
+    ``worst`` (default the campaign's ``worst_logs``): log each controller's that many worst runs
+    into ``out_dir/worst/`` (:func:`write_worst_logs`).
+    """
+    n_worst = c.worst_logs if worst is None else worst
+    check_worst(c, n_worst, key="worst_logs" if worst is None else "--worst")
     out = Path(out_dir)
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -658,7 +816,8 @@ def run_campaign(c: Campaign, out_dir: str | Path, scheduler: str | None = None,
     (out / "summary.txt").write_text(format_summary(summaries, c) + "\n")
     if plots:
         make_plots(rows, c, out / "plots")
-    return Outcome(out, rows, count[0] - skipped, skipped, summaries, seconds)
+    logs = write_worst_logs(c, all_jobs, rows, out / "worst", n_worst, say) if n_worst else []
+    return Outcome(out, rows, count[0] - skipped, skipped, summaries, seconds, logs)
 
 
 def _run_pool(todo, workers, finished) -> None:
@@ -767,6 +926,182 @@ def _json(o):
     return str(o)
 
 
+# ---------------------------------------------------------------- worst-run logs
+
+INDEX_COLUMNS = ("controller", "rank", "file", "job", "point", "road", "fault_actuator", "fault_efficiency",
+                 "fault_time", "unilateral_tyre", "travel_limits", "stable", "status", "by", "value",
+                 "reproduced", "max_relative_difference", "difference")
+
+
+def worst_rows(rows: list[dict], c: Campaign, n: int, by: str | None = None) -> dict[str, list[dict]]:
+    """Per controller, its ``n`` worst rows, worst first.
+
+    Diverged or stopped runs (``stable`` not true) first, then by ``by`` (default the campaign's
+    ``worst_by``) descending; a row without a value of ``by`` ranks after those with one.  Ties (and
+    rows without ``by``) go by peak body acceleration descending, then by their order in ``rows``.
+    """
+    by = by or c.worst_by
+
+    def rank(item):
+        i, r = item
+        v, acc = _num(r[by]), _num(r["peak_body_acceleration"])
+        return (r["stable"] is True, math.isnan(v), 0.0 if math.isnan(v) else -v,
+                0.0 if math.isnan(acc) else -acc, i)
+
+    out = {}
+    for ctl in c.controllers:
+        mine = [(i, r) for i, r in enumerate(rows) if r["controller"] == ctl.name]
+        out[ctl.name] = [r for _, r in sorted(mine, key=rank)[:n]]
+    return out
+
+
+def write_worst_logs(c: Campaign, all_jobs: list[dict], rows: list[dict], directory: Path, n: int,
+                     say: Callable[[str], None] = lambda msg: None) -> list[dict]:
+    """Re-run each controller's ``n`` worst runs, log each to ``directory``, and check it against its row.
+
+    A log already in ``directory`` is kept (its logged metrics are checked instead).  Writes
+    ``directory/index.csv`` (:data:`INDEX_COLUMNS`) and returns its rows, plus ``resumed`` per log.
+    """
+    from .log import slug
+
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise SuspensionSimError(f"cannot create ({exc.strerror})", file=str(directory)) from None
+    where = {k: (j, i) for j in all_jobs for i, k in enumerate(j["keys"])}
+    picks = worst_rows(rows, c, n)
+    total = sum(len(v) for v in picks.values())
+    entries: list[dict] = []
+    for name, chosen in picks.items():
+        for rank, row in enumerate(chosen, 1):
+            j, i = where[row["job"]]
+            path = directory / f"{slug(name)}_{row['job']}.mcap"
+            entry = _worst_log(c, j, i, row, rank, path)
+            entries.append(entry)
+            verdict = ("reproduces its row" if entry["reproduced"] else
+                       f"DOES NOT reproduce its row ({entry['difference']})")
+            say(f"worst logs: {len(entries)}/{total} {name} #{rank} ({_rank_text(row, c.worst_by)}) "
+                f"{row['point']}: {'kept' if entry['resumed'] else 'wrote'} {path}, {verdict}")
+    _write_all(directory / "index.csv", list(INDEX_COLUMNS), entries)
+    return entries
+
+
+def _rank_text(row: dict, by: str) -> str:
+    what = f"{by} {_num(row[by]):.4g}"
+    return what if row["stable"] is True else f"{row['status']}; {what}"   # the status says diverged/stopped
+
+
+def _worst_log(c: Campaign, j: dict, i: int, row: dict, rank: int, path: Path) -> dict:
+    """Write (or keep) the log of simulation ``i`` of job ``j``; its index entry."""
+    from .log import write_run
+
+    entry = {k: row.get(k, "") for k in INDEX_COLUMNS if k in row}
+    entry.update(controller=row["controller"], rank=rank, file=path.name, by=c.worst_by, value=row[c.worst_by])
+    logged = _logged_row(path)
+    if logged is None:
+        scenario, run, tr, table, logged = rerun(c, j, i, f"worst run #{rank} of controller {row['controller']} "
+                                                             f"(by {c.worst_by}, diverged first)")
+        partial = path.with_suffix(".mcap.partial")   # never leave a torn log where a finished one goes
+        write_run(partial, scenario, run, tr, table)
+        os.replace(partial, path)
+        entry["resumed"] = False
+    else:
+        entry["resumed"] = True
+    bad, rel = row_difference(row, logged)
+    entry.update(reproduced=bad is None, max_relative_difference=rel,
+                 difference="" if bad is None else f"{bad}: row {row[bad]!r}, re-run {logged[bad]!r}")
+    return entry
+
+
+def _logged_row(path: Path) -> dict | None:
+    """The metrics a finished worst-run log holds, as row fields; None if there is none to keep."""
+    from .log import read_log
+
+    if not path.is_file():
+        return None
+    try:
+        log = read_log(path, signals=False)
+    except SuspensionSimError:   # unreadable (e.g. from an older format): write it again
+        return None
+    metrics_ = list(log.metrics.values())
+    if len(metrics_) != 1:
+        return None
+    m = metrics_[0]
+    return {"stable": m["ok"], "status": m["status"], **{f: m[f] for f in METRIC_FIELDS}}
+
+
+def point_scenario(c: Campaign, j: dict, i: int, why: str = "") -> dict:
+    """Simulation ``i`` of job ``j`` as scenario data: the point's values as ``[model.parameters]``,
+    no polytope, so the scenario's one simulation (``nominal``) is that run."""
+    label, _, values, _ = j["points"][i]
+    data = copy.deepcopy(j["data"])
+    data["model"] = {**data["model"], "parameters": dict(values)}
+    fl = j["fault_label"]
+    fault = f"fault {fl[0]} at {fl[1]:g} from {fl[2]:g} s" if fl else "no fault case"
+    road = ", ".join(f"{k}={v}" for k, v in j["road_swept"].items()) or "the base road"
+    data["description"] = (f"campaign {c.name}: {why + ': ' if why else ''}controller {j['controller']}, "
+                           f"point {label}, {road}, {fault}, physics {j['physics']}; results.csv job "
+                           f"{j['keys'][i]}")
+    return data
+
+
+def rerun(c: Campaign, j: dict, i: int, why: str = ""):
+    """Re-simulate run ``i`` of job ``j`` alone, through the ``suspension-sim run`` path.
+
+    Returns
+    -------
+    scenario, run, trajectories, metrics, row
+        What :func:`~suspension_sim.log.write_run` takes, and the run's results row.
+    """
+    from . import metrics
+    from .log import slug
+    from .model import probes
+    from .runner import run_batch
+    from .scenario import build_run, parse_scenario
+
+    name = slug(f"{c.name} {j['controller']} {j['keys'][i]}")
+    s = parse_scenario(point_scenario(c, j, i, why), name, None)
+    r = build_run(s)
+    tr = run_batch(r.models, r.heights, r.controller, s.loop, s.actuator, labels=r.labels, threads=1)
+    if tr.interrupted:   # Ctrl-C: no half log
+        raise KeyboardInterrupt
+    table = metrics.compute(tr, [probes(m) for m in r.models])
+    single = dict(j, keys=[j["keys"][i]], points=[j["points"][i]])
+    return s, r, tr, table, job_rows(single, s, r.road, r.artifact, r.models, tr)[0]
+
+
+def row_difference(row: dict, other: dict) -> tuple[str | None, float]:
+    """The first field where ``other`` does not reproduce ``row`` (None if it does), and the largest
+    relative difference of the numeric fields both have.
+
+    :data:`EXACT_FIELDS` must be equal; :data:`REPRODUCED_FIELDS` within ``REPRODUCE_ATOL +
+    REPRODUCE_RTOL * max(|a|, |b|)`` (NaN equals NaN, an infinity only itself).
+    """
+    first, worst = None, 0.0
+    for f in EXACT_FIELDS:
+        if f in other and _exact(row.get(f)) != _exact(other[f]) and first is None:
+            first = f
+    for f in REPRODUCED_FIELDS:
+        if f not in other:
+            continue
+        a, b = _num(row.get(f)), _num(other[f])
+        if (math.isnan(a) and math.isnan(b)) or a == b:
+            continue
+        diff = abs(a - b)
+        scale = max(abs(a), abs(b))
+        worst = max(worst, diff / scale if scale else math.inf)
+        if not diff <= REPRODUCE_ATOL + REPRODUCE_RTOL * scale and first is None:
+            first = f
+    return first, worst
+
+
+def _exact(v):
+    """Empty, None and NaN are one value (a CSV cell reads them all back as empty)."""
+    if v is None or v == "" or (isinstance(v, float) and math.isnan(v)):
+        return ""
+    return v
+
+
 # ---------------------------------------------------------------- summaries
 
 def _num(v) -> float:
@@ -805,8 +1140,10 @@ def summarize(rows: list[dict], c: Campaign) -> dict:
 
 
 def format_summary(summaries: dict, c: Campaign) -> str:
+    folded = ("" if c.passive_variants is None or len(c.passive_variants) == len(c.variants) else
+              f" (the passive: {len(c.passive_variants)} case(s), see the note)")
     lines = [f"campaign {c.name}: {c.model}, {len(c.controllers)} controller(s) x {len(c.variants)} case(s) "
-             f"x {len(c.points)} point(s) = {c.n_simulations} simulations"]
+             f"x {len(c.points)} point(s) = {c.n_simulations} simulations{folded}"]
     lines += [f"note: {n}" for n in c.notes]
     short = {"peak_body_acceleration": "acc pk", "rms_body_acceleration": "acc rms", "iso_wk_rms": "Wk rms",
              "peak_travel": "travel", "dynamic_load_ratio": "DLR", "lift_off_time": "lift-off",

@@ -1,4 +1,5 @@
-"""``suspension-sim campaign CAMPAIGN.toml [-o DIR] [--scheduler URL] [--workers N]``: a robustness campaign."""
+"""``suspension-sim campaign CAMPAIGN.toml [-o DIR] [--scheduler URL] [--workers N] [--worst N]``: a robustness
+campaign, and MCAP logs of each controller's worst runs."""
 from __future__ import annotations
 
 import sys
@@ -14,6 +15,10 @@ def register(sub) -> None:
                                           "a rerun into it resumes, skipping finished batches")
     p.add_argument("--scheduler", help="Dask distributed scheduler, tcp://HOST:PORT (default: local cores)")
     p.add_argument("--workers", type=int, help="local worker processes (default: the CPU count)")
+    p.add_argument("--worst", type=int, metavar="N",
+                   help="re-run each controller's N worst runs (diverged first, then the campaign's worst_by, "
+                        "default peak body acceleration) and log each to DIR/worst/ (MCAP); default the "
+                        "campaign's worst_logs")
     p.add_argument("--no-plots", action="store_true", help="skip the plots")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
     p.set_defaults(run=run)
@@ -33,8 +38,23 @@ def run(args) -> int:
     for note in campaign.notes:
         say(f"note: {note}")
     outcome = run_campaign(campaign, out, scheduler=args.scheduler, workers=args.workers,
-                           progress=None if args.quiet else progress_bar(), plots=not args.no_plots, say=say)
+                           progress=None if args.quiet else progress_bar(), plots=not args.no_plots, say=say,
+                           worst=args.worst)
     print(format_summary(outcome.summaries, campaign))
     print(f"{outcome.ran} simulation(s) run, {outcome.skipped} resumed, {outcome.seconds:.1f} s; "
           f"wrote {out / 'results.csv'}, {out / 'summary.txt'}" + ("" if args.no_plots else f", {out / 'plots'}/"))
-    return 0
+    return _report_worst(outcome.worst, out / "worst")
+
+
+def _report_worst(entries: list[dict], directory: Path) -> int:
+    """Say where the worst-run logs are; 1 if any does not reproduce its results row."""
+    if not entries:
+        return 0
+    kept = sum(e["resumed"] for e in entries)
+    print(f"{len(entries)} worst-run log(s) in {directory}/ ({kept} kept from before), index "
+          f"{directory / 'index.csv'}")
+    bad = [e for e in entries if not e["reproduced"]]
+    for e in bad:
+        print(f"error: {directory / e['file']} does not reproduce its results row ({e['difference']})",
+              file=sys.stderr)
+    return 1 if bad else 0
