@@ -15,9 +15,13 @@ between ``mj_step`` calls, the default) and ``batch`` (numpy between
 ``mujoco.batch.Batch.step`` calls, the fallback and the path of every law
 that does not fold).
 
-Costs are CPU time of this process (``time.process_time``), the best of
-``--repeat`` runs: on a shared machine wall time mostly measures the other
-load.  The all-cores column is wall time per simulation.
+Costs are CPU time of this process (``time.process_time``): on a shared
+machine wall time mostly measures the other load.  Each runner run is timed
+right after its baseline (one simulation: ``mj_step`` on one MjData; 64: on
+64 MjData in turn, as long a run, so that it meets the same load); the
+ratios are the median over ``--repeat`` such pairs, the µs the best run.
+The all-cores column is wall time per simulation against the one-simulation
+baseline.
 """
 from __future__ import annotations
 
@@ -54,24 +58,33 @@ def measure(name: str, artifact: str, duration: float, repeat: int) -> dict:
     N = int(round(duration / CONTROL))
     steps = N * int(round(CONTROL / PHYSICS))
     heights = np.full((N + 1, len(cm.disturbances)), 0.01)
-    d = mujoco.MjData(cm.model)
+    datas = [mujoco.MjData(cm.model) for _ in range(64)]
 
-    def c_loop():
-        mujoco.mj_resetDataKeyframe(cm.model, d, cm.key)
-        mujoco.mj_step(cm.model, d, steps)
+    def c_loop(n=1):
+        for d in datas[:n]:
+            mujoco.mj_resetDataKeyframe(cm.model, d, cm.key)
+            mujoco.mj_step(cm.model, d, steps)
 
     many = [cm] * 64
     runs = {"c": c_loop}
     for engine in ("compiled", "batch"):
         runs[f"one {engine}"] = lambda e=engine: run_batch([cm], heights, ctl, settings, engine=e)
+    runs["c64"] = lambda: c_loop(64)   # as long as the 64-simulation runs, so it meets the same load
+    for engine in ("compiled", "batch"):
         runs[f"serial {engine}"] = lambda e=engine: run_batch(many, heights, ctl, settings, threads=1, engine=e)
     # interleaved, so that a burst of load elsewhere hits baseline and runner alike
     times = {name: [] for name in runs}
     for _ in range(repeat):
         for name, fn in runs.items():
             times[name].append(best(fn, 1))
-    r = {name: min(t) / steps / (64 if name.startswith("serial") else 1) for name, t in times.items()}
+    t = {name: np.array(v) / steps for name, v in times.items()}
+    r = {"c": t["c"].min()}
     for engine in ("compiled", "batch"):
+        r[f"one {engine}"] = t[f"one {engine}"].min()
+        r[f"serial {engine}"] = t[f"serial {engine}"].min() / 64
+        # each run against the baseline measured just before it; the median pair resists load bursts
+        r[f"one {engine} ratio"] = float(np.median(t[f"one {engine}"] / t["c"]))
+        r[f"serial {engine} ratio"] = float(np.median(t[f"serial {engine}"] / t["c64"]))
         r[f"wide {engine}"] = best(lambda: run_batch(many, heights, ctl, settings, engine=engine),
                                    max(1, repeat - 1), time.perf_counter) / steps / 64
     return r
@@ -84,15 +97,16 @@ def main() -> None:
     args = p.parse_args()
     duration = 0.5 if args.quick else 2.0
     print(f"RK4, physics {PHYSICS * 1e3:g} ms, control {CONTROL * 1e3:g} ms, {duration:g} s simulated; "
-          f"best of {args.repeat}; CPU µs per simulated physics step (last column: wall)")
+          f"{args.repeat} pairs; CPU µs per simulated physics step, best run (median ratio to its baseline); last column wall")
     print(f"{'model':<12} {'engine':<9} {'mj_step C loop':>15} {'runner, 1 sim':>20} "
           f"{'runner, 64 sims/1 thread':>26} {'64 sims, all cores':>20}")
     for label, (name, artifact) in CASES.items():
         r = measure(name, artifact, duration, args.repeat)
-        cell = lambda v, target="": f"{v * 1e6:7.2f} ({v / r['c']:.2f}x{target})"
+        cell = lambda key, target: f"{r[key] * 1e6:7.2f} ({r[key + ' ratio']:.2f}x{target})"
         for engine in ("compiled", "batch"):
-            print(f"{label:<12} {engine:<9} {r['c'] * 1e6:15.2f} {cell(r['one ' + engine], ' ≤1.3'):>20} "
-                  f"{cell(r['serial ' + engine], ' ≤1.1'):>26} {cell(r['wide ' + engine]):>20}")
+            print(f"{label:<12} {engine:<9} {r['c'] * 1e6:15.2f} {cell('one ' + engine, ' ≤1.3'):>20} "
+                  f"{cell('serial ' + engine, ' ≤1.1'):>26} "
+                  f"{r['wide ' + engine] * 1e6:7.2f} ({r['wide ' + engine] / r['c']:.2f}x)")
 
 
 if __name__ == "__main__":
