@@ -508,7 +508,18 @@ def _points(t: Table, model, overrides, uncertainty, controllers, seed, file):
     if not points:
         raise SuspensionSimError("empty sweep: no parameter point (nominal, vertices, interior, scale, beyond)",
                                  file=file, key="points")
-    return points, tuple(names)
+    return _distinct(points), tuple(names)
+
+
+def _distinct(points: list[Point]) -> list[Point]:
+    """One point per parameter set: a vertex at the nominal (the bench's M_s range starts there) is one
+    simulation, not two rows with one job key.  The first keeps its kind; its label names the others."""
+    out: dict[tuple, Point] = {}
+    for p in points:
+        key = tuple(sorted(p.values.items()))
+        q = out.get(key)
+        out[key] = p if q is None else replace(q, label=f"{q.label} = {p.label}")
+    return list(out.values())
 
 
 def _variants(base, roads: Table, faults: Table, physics: Table, file):

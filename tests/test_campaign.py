@@ -61,6 +61,19 @@ def test_expansion_counts_baselines_and_points():
     assert len(c.variants) == 2 * 3 and len(c.controllers) == 1
 
 
+def test_a_point_that_coincides_with_another_is_one_simulation():
+    """The bench's M_s range starts at its nominal: vertex 1 is the nominal, one point and one job key."""
+    c = cp.parse_campaign(tiny(model={"name": "quanser-bench"}, controllers=["passive"], baselines=False,
+                               road={"kind": "step", "amplitude": 0.01},
+                               points={"uncertainty": {"M_s": [1.455, 2.45]}, "vertices": True,
+                                       "beyond": {"M_s": [1.0]}}, roads=None))
+    assert [p.label for p in c.points] == ["nominal = vertex 1 (M_s=1.455) = beyond M_s x1 (M_s=1.455)",
+                                           "vertex 2 (M_s=2.45)"]
+    assert [p.kind for p in c.points] == ["nominal", "vertex"]
+    keys = cp.jobs(c)[0]["keys"]
+    assert len(set(keys)) == len(keys) == 2
+
+
 @pytest.mark.parametrize("changes, key", [
     ({"bogus": 1}, "bogus"),
     ({"points": {"vertices": True, "colour": 1}}, "points.colour"),
