@@ -6,12 +6,12 @@ Tiny: the quarter car, 0.2 s runs, a handful of points.
 from __future__ import annotations
 
 import copy
-import csv
 import socket
 from pathlib import Path
 
 import pytest
 
+from campaign_files import quarter_campaign, read
 from suspension_sim import campaign as cp
 from suspension_sim.cli import main
 from suspension_sim.errors import SuspensionSimError
@@ -41,11 +41,6 @@ def tiny(**changes) -> dict:
         else:
             data[k] = v
     return data
-
-
-def read(path: Path) -> list[dict]:
-    with path.open(newline="") as f:
-        return list(csv.DictReader(f))
 
 
 def test_expansion_counts_baselines_and_points():
@@ -165,19 +160,7 @@ def test_dask_local_cluster_gives_the_local_results(tmp_path):
 
 def test_cli_runs_a_campaign_file(tmp_path, capsys):
     path = tmp_path / "c.toml"
-    path.write_text(f'''controllers = ["{H2GC}"]
-baselines = false
-[model]
-name = "thesis-quarter"
-[road]
-kind = "step"
-amplitude = 0.02
-[timing]
-control_step = 1e-3
-duration = 0.1
-[points]
-uncertainty = {{M_s = 0.2}}
-''')
+    path.write_text(quarter_campaign([H2GC], 0.1, "uncertainty = {M_s = 0.2}"))
     code = main(["campaign", str(path), "-o", str(tmp_path / "out"), "-q", "--no-plots", "--workers", "1"])
     out = capsys.readouterr().out
     assert code == 0 and "3 simulation(s) run" in out and "thesis_quarter_h2gc_20" in out

@@ -7,12 +7,12 @@ vertices, and M_s x3 and K_p x10 outside the design polytope (the bound fails at
 """
 from __future__ import annotations
 
-import csv
 import json
 from pathlib import Path
 
 import pytest
 
+from campaign_files import quarter_campaign, read
 from suspension_sim.artifact import load_artifact
 from suspension_sim.cli import main
 from suspension_sim.config import load_toml
@@ -24,30 +24,14 @@ COMMITTED = REPO / "controllers" / "thesis_quarter_h2gc_20.json"
 NAME = "thesis_quarter_h2gc_20"
 
 
-def read(path: Path) -> list[dict]:
-    with path.open(newline="") as f:
-        return list(csv.DictReader(f))
-
-
 def test_a_spec_is_synthesized_once_and_its_rows_carry_its_bound(tmp_path, capsys):
     path = tmp_path / "spec_campaign.toml"
-    path.write_text(f'''controllers = ["{SPEC}"]
-baselines = false
-[model]
-name = "thesis-quarter"
-[road]
-kind = "step"
-amplitude = 0.02
-[timing]
-control_step = 1e-3
-duration = 0.5
-[points]
-uncertainty = {{M_s = 0.2}}
+    path.write_text(quarter_campaign([SPEC], 0.5, """
+uncertainty = {M_s = 0.2}
 vertices = true
 [points.beyond]
 M_s = [3.0]
-K_p = [10.0]
-''')
+K_p = [10.0]"""))
     out = tmp_path / "out"
     argv = ["campaign", str(path), "-o", str(out), "-q", "--no-plots", "--workers", "1", "--worst", "1"]
     assert main(argv) == 0

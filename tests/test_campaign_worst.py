@@ -7,13 +7,13 @@ three points far outside the polytope (``M_s x0.01`` diverges under the gain).
 from __future__ import annotations
 
 import contextlib
-import csv
 import io
 import math
 from pathlib import Path
 
 import pytest
 
+from campaign_files import quarter_campaign, read
 from suspension_sim import campaign as cp
 from suspension_sim.cli import main
 from suspension_sim.errors import SuspensionSimError
@@ -25,28 +25,12 @@ H2GC = str(REPO / "controllers" / "thesis_quarter_h2gc_20.json")
 ART = "thesis_quarter_h2gc_20"
 DIVERGES = "beyond M_s x0.01"
 
-CAMPAIGN = f'''controllers = ["{H2GC}", "passive"]
-baselines = false
-[model]
-name = "thesis-quarter"
-[road]
-kind = "step"
-amplitude = 0.02
-[timing]
-control_step = 1e-3
-duration = 0.2
-[points]
+CAMPAIGN = quarter_campaign([H2GC, "passive"], 0.2, """
 nominal = true
 vertices = false
 [points.beyond]
 M_s = [0.01, 0.05]
-K_p = [10.0]
-'''
-
-
-def read(path: Path) -> list[dict]:
-    with path.open(newline="") as f:
-        return list(csv.DictReader(f))
+K_p = [10.0]""")
 
 
 @pytest.fixture(scope="module")
