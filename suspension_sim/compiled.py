@@ -8,6 +8,13 @@ disjoint groups of simulations on the cores.
 
 The extension is optional (``setup.py``); :func:`unavailable` says why it
 cannot be used, and the runner then uses its numpy loop.
+
+Limit: MuJoCo warnings (divergence, bad accelerations, which reset a
+simulation) are seen here as in ``Batch``, but a MuJoCo *error*
+(``mju_error``, e.g. an exhausted arena) inside the C loop would end the
+process, where ``Batch`` reports it per simulation.  None of the shipped
+models can raise one in ``mj_step``; a model that might should run with
+``engine="batch"``.
 """
 from __future__ import annotations
 
