@@ -645,6 +645,7 @@ def _write_records(w: LogWriter, scenario, run, tr: Trajectories, slugs, layout:
     first = run.models[0]
     w.metadata("suspension_sim", {"format": FORMAT, "format_version": str(FORMAT_VERSION),
                                   "git_revision": git_revision(), "seed": str(scenario.loop.seed),
+                                  "engine": tr.engine,   # replay uses the same one, for bit-identity
                                   **{f"version.{k}": v for k, v in _versions().items()}})
     source = _scenario_text(scenario)
     w.metadata("scenario", {"name": scenario.name, "file": scenario.file or "", "description": scenario.description,

@@ -146,6 +146,7 @@ def replay(path: str | Path, tolerance: bool | None = None) -> ReplayResult:
     logged_versions = {k[len("version."):]: v for k, v in head.items() if k.startswith("version.")}
     running = _versions()
     changes = {k: (v, running.get(k, "missing")) for k, v in logged_versions.items() if running.get(k) != v}
+    engine = _engine(head.get("engine", "batch"), changes)   # logs before 0.3.0 ran on Batch
     same = not changes
     use_tol = (not same) if tolerance is None else tolerance
     notes = []
@@ -165,7 +166,7 @@ def replay(path: str | Path, tolerance: bool | None = None) -> ReplayResult:
     if N != N_full:
         notes.append(f"the log holds {N} of {N_full} control samples (t <= {N * dt:g} s of "
                      f"{s.loop.duration:g} s): replayed and compared up to there")
-    tr = run_batch(r.models, r.heights[:N + 1], r.controller, loop, s.actuator, labels=r.labels)
+    tr = run_batch(r.models, r.heights[:N + 1], r.controller, loop, s.actuator, labels=r.labels, engine=engine)
     div, max_diff, identical = _compare(log, tr0, tr, N, use_tol)
     if div is None and not interrupted:
         for i, (a, b) in enumerate(zip(tr0.status, tr.status)):
@@ -176,6 +177,17 @@ def replay(path: str | Path, tolerance: bool | None = None) -> ReplayResult:
                 break
     ok = div is None and (identical or use_tol)
     return ReplayResult(ok, identical, same, changes, tr.nsim, N, interrupted, div, max_diff, notes)
+
+
+def _engine(logged: str, changes: dict) -> str:
+    """The engine to replay with: the logged one, unless it is the compiled loop and that is not built
+    here; the change is then recorded in ``changes`` (so the tolerance applies: the two engines round the
+    law's sums differently)."""
+    from . import compiled
+    if logged == "compiled" and compiled.unavailable():
+        changes["engine"] = ("compiled", "batch")
+        return "batch"
+    return logged if logged in ("compiled", "batch") else "auto"
 
 
 def _columns(log: Log, array: str) -> list[str]:

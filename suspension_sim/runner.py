@@ -102,6 +102,7 @@ class Trajectories:
     rate_limited: np.ndarray
     status: list[Status] = field(default_factory=list)
     interrupted: bool = False   # Ctrl-C: the records stop where the run did
+    engine: str = "batch"       # who stepped it: "compiled" or "batch" (see run_batch)
 
     @property
     def nsim(self) -> int:
@@ -279,11 +280,15 @@ def run_batch(models: list[CompiledModel], heights: np.ndarray, controller: Cont
         rec.truncate(k)
         if fast:
             rec.unfold(plan, sim)
-        return rec.finish(sim, first, models, heights[:k + 1], labels, settings, status, interrupted=True)
+        tr = rec.finish(sim, first, models, heights[:k + 1], labels, settings, status, interrupted=True)
+        tr.engine = "compiled" if use_c else "batch"
+        return tr
     if fast:
         rec.unfold(plan, sim)
     _check_warnings(sim, status, N * dt)
-    return rec.finish(sim, first, models, heights, labels, settings, status)
+    tr = rec.finish(sim, first, models, heights, labels, settings, status)
+    tr.engine = "compiled" if use_c else "batch"
+    return tr
 
 
 class _Interrupted(Exception):

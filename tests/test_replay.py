@@ -188,3 +188,22 @@ seed = 3
     log = _run_and_move(sc, tmp_path, capsys)
     assert main(["replay", str(log)]) == 0
     assert "identical" in capsys.readouterr().out
+
+
+def test_the_log_names_its_engine_and_replay_runs_the_same_one(quarter, tmp_path, monkeypatch):
+    from suspension_sim import compiled
+    from suspension_sim.runner import run_batch
+    d, s, r, tr = quarter
+    assert tr.engine == "compiled"
+    on_batch = run_batch(r.models, r.heights, r.controller, s.loop, s.actuator, labels=r.labels, engine="batch")
+    assert on_batch.engine == "batch"
+    for t in (tr, on_batch):
+        log = write_run(tmp_path / f"{t.engine}.mcap", s, r, t)
+        assert read_log(log, signals=False).metadata["suspension_sim"]["engine"] == t.engine
+        res = replay(log)
+        assert res.ok and res.identical and res.same_versions
+    # where the C loop is not built, a compiled log replays on Batch, within the tolerance, and says so
+    monkeypatch.setattr(compiled, "unavailable", lambda: "not built here")
+    res = replay(tmp_path / "compiled.mcap")
+    assert res.ok and not res.same_versions and res.version_changes["engine"] == ("compiled", "batch")
+    assert res.max_abs_difference <= 1e-9 * 3e3   # 1e-9 of the 2.8 kN feedforward
