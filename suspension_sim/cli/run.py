@@ -49,7 +49,7 @@ def run(args) -> int:
     table = metrics.compute(tr, [probes(m) for m in r.models])
     controller = r.controller.name + (f" (bound {r.artifact.bound:.6g})" if r.artifact else "")
     print(f"{scenario.name}: {tr.nsim} simulation(s), controller {controller}, road {r.road.describe().get('kind', '?')}, "
-          f"{seconds:.2f} s wall")
+          f"{seconds:.2f} s wall ({tr.engine} engine)")
     print(metrics.format_table(table))
     start = time.perf_counter()
     write_run(output, scenario, r, tr, table)
