@@ -655,7 +655,8 @@ def run_job(job: dict) -> list[dict]:
     else:
         controller, artifact = _make_controller(s, models[0])
     labels = [p[0] for p in job["points"]]
-    tr = run_batch(models, heights, controller, s.loop, s.actuator, labels=labels, threads=job.get("threads"))
+    tr = run_batch(models, heights, controller, s.loop, s.actuator, labels=labels, threads=job.get("threads"),
+                   engine=job.get("engine", "auto"))
     if tr.interrupted:    # Ctrl-C: the batch is not finished, so it must not be recorded as such
         raise KeyboardInterrupt
     SIMULATIONS_RUN += len(models)
@@ -773,11 +774,14 @@ class Outcome:
 
 def run_campaign(c: Campaign, out_dir: str | Path, scheduler: str | None = None, workers: int | None = None,
                  progress: Callable[[int, int, float], None] | None = None, plots: bool = True,
-                 say: Callable[[str], None] = lambda msg: None, worst: int | None = None) -> Outcome:
+                 say: Callable[[str], None] = lambda msg: None, worst: int | None = None,
+                 engine: str = "auto") -> Outcome:
     """Run every batch of ``c`` not yet in ``out_dir/results.csv``; write results, summaries and plots.
 
     ``worst`` (default the campaign's ``worst_logs``): log each controller's that many worst runs
-    into ``out_dir/worst/`` (:func:`write_worst_logs`).
+    into ``out_dir/worst/`` (:func:`write_worst_logs`).  ``engine``: the runner's
+    (:func:`~suspension_sim.runner.run_batch`); it does not enter the job keys, since both engines give
+    the same rows up to rounding.
     """
     n_worst = c.worst_logs if worst is None else worst
     check_worst(c, n_worst, key="worst_logs" if worst is None else "--worst")
@@ -789,7 +793,7 @@ def run_campaign(c: Campaign, out_dir: str | Path, scheduler: str | None = None,
     csv_path = out / "results.csv"
     header = list(COLUMNS) + [f"param_{p}" for p in c.parameters] + [f"road_{k}" for k in c.road_keys]
     done = _read_done(csv_path, header)
-    all_jobs = jobs(c)
+    all_jobs = [dict(j, engine=engine) for j in jobs(c)]
     todo = [j for j in all_jobs if not all(k in done for k in j["keys"])]
     skipped = sum(len(j["keys"]) for j in all_jobs) - sum(len(j["keys"]) for j in todo)
     if skipped:
@@ -1073,7 +1077,8 @@ def rerun(c: Campaign, j: dict, i: int, why: str = ""):
     name = slug(f"{c.name} {j['controller']} {j['keys'][i]}")
     s = parse_scenario(point_scenario(c, j, i, why), name, None)
     r = build_run(s)
-    tr = run_batch(r.models, r.heights, r.controller, s.loop, s.actuator, labels=r.labels, threads=1)
+    tr = run_batch(r.models, r.heights, r.controller, s.loop, s.actuator, labels=r.labels, threads=1,
+                   engine=j.get("engine", "auto"))
     if tr.interrupted:   # Ctrl-C: no half log
         raise KeyboardInterrupt
     table = metrics.compute(tr, [probes(m) for m in r.models])

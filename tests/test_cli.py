@@ -67,3 +67,46 @@ def test_output_directory_is_created(tmp_path, capsys):
     path.write_text(GOOD)
     assert main(["synth", str(path), "-o", str(tmp_path / "new" / "dir" / "a.json")]) == 0
     assert (tmp_path / "new" / "dir" / "a.json").exists()
+
+
+DELAYED = """
+[model]
+name = "thesis-quarter"
+[road]
+kind = "step"
+amplitude = 0.02
+[controller]
+kind = "artifact"
+path = "{artifact}"
+delay = {delay}
+[timing]
+duration = 0.05
+"""
+
+
+def test_run_engine_flag(tmp_path, capsys):
+    from pathlib import Path
+    artifact = Path(__file__).resolve().parents[1] / "controllers" / "thesis_quarter_lqr.json"
+    for delay, engine, code, needle in [("false", "batch", 0, "(batch engine)"),
+                                        ("false", "auto", 0, "(compiled engine)"),
+                                        ("true", "compiled", 2, "error: engine: the compiled loop cannot run this")]:
+        path = tmp_path / f"{engine}.toml"
+        path.write_text(DELAYED.format(artifact=artifact, delay=delay))
+        assert main(["run", str(path), "-q", "--engine", engine, "-o", str(tmp_path / f"{engine}.mcap")]) == code
+        out = capsys.readouterr()
+        assert needle in (out.out if code == 0 else out.err)
+
+
+def test_a_closed_pipe_is_not_a_traceback(tmp_path):
+    """``suspension-sim run ... | head -1``: the reader leaves early; no traceback, and the log is written."""
+    from pathlib import Path
+    artifact = Path(__file__).resolve().parents[1] / "controllers" / "thesis_quarter_lqr.json"
+    path = tmp_path / "s.toml"
+    path.write_text(DELAYED.format(artifact=artifact, delay="false"))
+    cmd = [sys.executable, "-m", "suspension_sim.cli", "run", str(path), "-q", "-o", str(tmp_path / "s.mcap")]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc.stdout.readline()
+    proc.stdout.close()          # as head does after its line
+    err = proc.stderr.read()
+    assert proc.wait() == 0 and "Traceback" not in err
+    assert (tmp_path / "s.mcap").stat().st_size > 0

@@ -6,6 +6,7 @@ Expected errors print one ``error: ...`` line and exit with code 2.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 from ..errors import SuspensionSimError
@@ -32,6 +33,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("error: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:   # `suspension-sim ... | head`: the reader left, which is not an error
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())   # nothing more to flush at exit
+        return 0
 
 
 if __name__ == "__main__":

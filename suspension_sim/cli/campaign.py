@@ -1,4 +1,4 @@
-"""``suspension-sim campaign CAMPAIGN.toml [-o DIR] [--scheduler URL] [--workers N] [--worst N]``: a robustness
+"""``suspension-sim campaign CAMPAIGN.toml [-o DIR] [--scheduler URL] [--workers N] [--worst N] [--engine E]``: a robustness
 campaign, and MCAP logs of each controller's worst runs."""
 from __future__ import annotations
 
@@ -6,6 +6,7 @@ import sys
 from pathlib import Path
 
 from ..campaign import format_summary, load_campaign, progress_bar, run_campaign
+from ..runner import ENGINES
 
 
 def register(sub) -> None:
@@ -19,6 +20,9 @@ def register(sub) -> None:
                    help="re-run each controller's N worst runs (diverged first, then the campaign's worst_by, "
                         "default peak body acceleration) and log each to DIR/worst/ (MCAP); default the "
                         "campaign's worst_logs")
+    p.add_argument("--engine", choices=ENGINES, default="auto",
+                   help="who steps the simulations: the C loop for folded static laws, numpy on "
+                        "mujoco.batch.Batch, or auto (compiled where it applies); default auto")
     p.add_argument("--no-plots", action="store_true", help="skip the plots")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
     p.set_defaults(run=run)
@@ -39,7 +43,7 @@ def run(args) -> int:
         say(f"note: {note}")
     outcome = run_campaign(campaign, out, scheduler=args.scheduler, workers=args.workers,
                            progress=None if args.quiet else progress_bar(), plots=not args.no_plots, say=say,
-                           worst=args.worst)
+                           worst=args.worst, engine=args.engine)
     print(format_summary(outcome.summaries, campaign))
     print(f"{outcome.ran} simulation(s) run, {outcome.skipped} resumed, {outcome.seconds:.1f} s; "
           f"wrote {out / 'results.csv'}, {out / 'summary.txt'}" + ("" if args.no_plots else f", {out / 'plots'}/"))

@@ -1,4 +1,4 @@
-"""``suspension-sim run SCENARIO.toml [-o RUN.mcap] [--json OUT]``: run a scenario, log it to MCAP, print its metrics."""
+"""``suspension-sim run SCENARIO.toml [-o RUN.mcap] [--json OUT] [--engine E]``: run a scenario, log it to MCAP, print its metrics."""
 from __future__ import annotations
 
 import json
@@ -9,7 +9,7 @@ from pathlib import Path
 from .. import metrics
 from ..log import write_failure, write_run
 from ..model import probes
-from ..runner import run_batch
+from ..runner import ENGINES, run_batch
 from ..scenario import build_run, load_scenario
 from ..errors import SuspensionSimError
 
@@ -20,6 +20,9 @@ def register(sub) -> None:
     p.add_argument("-o", "--output", metavar="RUN.mcap",
                    help="write the run log (MCAP) here; default out/<scenario name>.mcap")
     p.add_argument("--json", help="write the metrics as JSON here")
+    p.add_argument("--engine", choices=ENGINES, default="auto",
+                   help="who steps the simulations: the C loop for folded static laws, numpy on "
+                        "mujoco.batch.Batch, or auto (compiled where it applies); default auto")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
     p.set_defaults(run=run)
 
@@ -35,7 +38,7 @@ def run(args) -> int:
     r = build_run(scenario)
     try:
         tr = run_batch(r.models, r.heights, r.controller, scenario.loop, scenario.actuator, labels=r.labels,
-                       progress=progress)
+                       progress=progress, engine=args.engine)
     except Exception as exc:   # still leave a log saying why, then fail as before
         try:
             write_failure(output, scenario, f"{type(exc).__name__}: {exc}".splitlines()[0], r)
