@@ -4,6 +4,7 @@ import sys
 
 import pytest
 
+from scenario_files import artifact, quarter_step
 from suspension_sim.cli import main
 
 GOOD = """
@@ -69,29 +70,14 @@ def test_output_directory_is_created(tmp_path, capsys):
     assert (tmp_path / "new" / "dir" / "a.json").exists()
 
 
-DELAYED = """
-[model]
-name = "thesis-quarter"
-[road]
-kind = "step"
-amplitude = 0.02
-[controller]
-kind = "artifact"
-path = "{artifact}"
-delay = {delay}
-[timing]
-duration = 0.05
-"""
 
 
 def test_run_engine_flag(tmp_path, capsys):
-    from pathlib import Path
-    artifact = Path(__file__).resolve().parents[1] / "controllers" / "thesis_quarter_lqr.json"
     for delay, engine, code, needle in [("false", "batch", 0, "(batch engine)"),
                                         ("false", "auto", 0, "(compiled engine)"),
                                         ("true", "compiled", 2, "error: engine: the compiled loop cannot run this")]:
         path = tmp_path / f"{engine}.toml"
-        path.write_text(DELAYED.format(artifact=artifact, delay=delay))
+        path.write_text(quarter_step(artifact("thesis_quarter_lqr", f"delay = {delay}"), 0.05))
         assert main(["run", str(path), "-q", "--engine", engine, "-o", str(tmp_path / f"{engine}.mcap")]) == code
         out = capsys.readouterr()
         assert needle in (out.out if code == 0 else out.err)
@@ -99,10 +85,8 @@ def test_run_engine_flag(tmp_path, capsys):
 
 def test_a_closed_pipe_is_not_a_traceback(tmp_path):
     """``suspension-sim run ... | head -1``: the reader leaves early; no traceback, and the log is written."""
-    from pathlib import Path
-    artifact = Path(__file__).resolve().parents[1] / "controllers" / "thesis_quarter_lqr.json"
     path = tmp_path / "s.toml"
-    path.write_text(DELAYED.format(artifact=artifact, delay="false"))
+    path.write_text(quarter_step(artifact("thesis_quarter_lqr"), 0.05))
     cmd = [sys.executable, "-m", "suspension_sim.cli", "run", str(path), "-q", "-o", str(tmp_path / "s.mcap")]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     proc.stdout.readline()

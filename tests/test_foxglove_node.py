@@ -13,33 +13,13 @@ from pathlib import Path
 
 import pytest
 
+from scenario_files import lift_off
 from suspension_sim.cli import main
 
 REPO = Path(__file__).resolve().parents[1]
 NODE_DIR = REPO / "tests" / "node"
 
-SCENARIO = f"""
-description = "foxglove validation: quarter car, 10 cm step (lift-off), actuator at 50% from 0.05 s"
-[model]
-name = "thesis-quarter"
-[model.uncertainty]
-M_c = 0.2
-[actuator]
-force_limit = 1500.0
-[[fault]]
-actuator = "u"
-time = 0.05
-efficiency = 0.5
-[road]
-kind = "step"
-amplitude = 0.1
-[controller]
-kind = "artifact"
-path = "{REPO / 'controllers' / 'thesis_quarter_lqr.json'}"
-[timing]
-control_step = 1e-3
-duration = 0.2
-"""
+SCENARIO = lift_off("foxglove validation", fault_time=0.05, duration=0.2)
 
 
 def _node_ready() -> str | None:

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 from mcap.reader import make_reader
 
+from scenario_files import lift_off
 from suspension_sim import metrics
 from suspension_sim.cli import main
 from suspension_sim.errors import SuspensionSimError
@@ -27,29 +28,7 @@ QUARTER_LQR = REPO / "controllers" / "thesis_quarter_lqr.json"
 ARRAYS = ("x", "qpos", "qvel", "act", "road", "command", "ctrl", "strut_force", "tyre_force",
           "tyre_length", "rate_limited")
 
-SCENARIO = f"""
-description = "log test: quarter car, a 10 cm step that lifts the wheel, actuator at 50% from 0.1 s"
-[model]
-name = "thesis-quarter"
-[model.uncertainty]
-M_c = 0.2
-[actuator]
-force_limit = 1500.0
-[[fault]]
-actuator = "u"
-time = 0.1
-efficiency = 0.5
-[road]
-kind = "step"
-amplitude = 0.1
-[controller]
-kind = "artifact"
-path = "{QUARTER_LQR}"
-[timing]
-control_step = 1e-3
-duration = 0.3
-seed = 7
-"""
+SCENARIO = lift_off("log test", fault_time=0.1, duration=0.3, seed=7)
 
 
 @pytest.fixture(scope="module")

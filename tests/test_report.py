@@ -12,6 +12,7 @@ import pytest
 from mcap.writer import Writer
 
 import suspension_sim.log as logmod
+from scenario_files import artifact, quarter_step
 from suspension_sim import metrics
 from suspension_sim.cli import main
 from suspension_sim.log import read_log, write_failure, write_run
@@ -123,18 +124,7 @@ def test_bad_input_is_one_line(kind, logs, tmp_path, monkeypatch, capsys):
 
 def test_dynamic_controller_gets_singular_values(tmp_path, capsys):
     sc = tmp_path / "youla.toml"
-    sc.write_text(f"""
-[model]
-name = "thesis-quarter"
-[road]
-kind = "step"
-amplitude = 0.02
-[controller]
-kind = "artifact"
-path = "{REPO / 'controllers' / 'thesis_quarter_youla.json'}"
-[timing]
-duration = 0.2
-""")
+    sc.write_text(quarter_step(artifact("thesis_quarter_youla"), 0.2))
     assert main(["run", str(sc), "-o", str(tmp_path / "y.mcap"), "-q"]) in (0, 1)
     assert main(["report", str(tmp_path / "y.mcap"), "-o", str(tmp_path / "r")]) == 0
     assert (tmp_path / "r" / "singular_values.png").is_file()

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from scenario_files import artifact, quarter_step
 from suspension_sim.cli import main
 from suspension_sim.config import load_toml
 from suspension_sim.model import probes
@@ -53,22 +54,7 @@ def simulate(data: dict, tmp_path: Path):
 
 # ---------------------------------------------------------------- bad input
 
-BASE = f"""
-[model]
-name = "thesis-quarter"
-
-[road]
-kind = "step"
-amplitude = 0.02
-
-[controller]
-kind = "artifact"
-path = "{QUARTER_LQR}"
-
-[timing]
-control_step = 1e-3
-duration = 0.1
-"""
+BASE = quarter_step(artifact("thesis_quarter_lqr"), 0.1)
 
 
 def _sub(old: str, new: str, text: str = BASE) -> str:
