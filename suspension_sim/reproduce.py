@@ -104,27 +104,56 @@ def _gain_rows(label, K_ours, K_published, scale=1.0, rtol=1e-3) -> list[Row]:
                 f"printed -K{' x %g' % scale if scale != 1 else ''}, max entry error relative to the largest entry")]
 
 
+def _design_rows(model: str, tag: str, label: str, norm: str, lqr, bound_ok, match, match_note: str,
+                 lqr_table: bool = True):
+    """A published guaranteed-cost design: its bound row, then its table of vertex norms (and LQR's).
+
+    ``bound_ok(ours, published)`` and ``match(ours, published)`` decide each verdict; an H-infinity
+    design's notes add the exact nominal optimum, below which no printed norm can be.  Returns the rows
+    and the artifact.
+    """
+    spec = _spec(f"thesis_{model}_{tag}")
+    design = build_design(spec)
+    art = run_design(spec)
+    p = THESIS[model][tag]
+    order = thesis_order(design.polytope, f"thesis-{model}")
+    if norm == "hinf":
+        gmin, note = _infimum_note(design.problem)
+        bound_note, art_note, kind = "gamma, Thm 3.6.3; " + note, \
+            f"{match_note}; no gain gives a nominal norm below {gmin:.4f}", "Hinf"
+    else:
+        bound_note, art_note, kind = "sqrt(Tr Z), Thm 3.5.2", match_note, "H2"
+    rows = [compare(label, p["bound"], round(art.bound, 4), bound_ok(art.bound, p["bound"]), bound_note)]
+    rows += table_rows(f"table {p['table']} {kind}", _norm_list(design.problem, art.gain, norm), p[norm], order,
+                       match, art_note)
+    if lqr_table:
+        rows += table_rows(f"table {p['table']} LQR{' Hinf' if norm == 'hinf' else ''}",
+                           _norm_list(design.problem, lqr.gain, norm), p["lqr"], order, match, match_note)
+    return rows, art
+
+
+def _truncated_match(o, q) -> bool:
+    return truncated(o, 2) == q
+
+
+def _within(tol: float):
+    return lambda o, q: abs(o - q) / q <= tol
+
+
 def quarter_rows(progress=print) -> list[Row]:
     pub = THESIS["quarter"]
-    rows: list[Row] = []
     lqr = run_design(_spec("thesis_quarter_lqr"))
-    rows += _gain_rows("LQR gain (5.8)", lqr.gain, pub["K_lqr"])
-    for tag, unc in (("h2gc_20", "±20%"), ("h2gc_50", "±50%")):
+    rows = _gain_rows("LQR gain (5.8)", lqr.gain, pub["K_lqr"])
+    for tag, unc, eq in (("h2gc_20", "±20%", "5.8"), ("h2gc_50", "±50%", "5.9")):
         progress(f"thesis quarter H2 guaranteed cost {unc}")
-        spec = _spec(f"thesis_quarter_{tag}")
-        art = run_design(spec)
-        design = build_design(spec)
-        order = thesis_order(design.polytope, "thesis-quarter")
-        p = pub[tag]
-        rows.append(compare(f"H2 guaranteed-cost bound {unc}", p["bound"], round(art.bound, 4),
-                            round(art.bound, 4) == p["bound"], "sqrt(Tr Z), Thm 3.5.2"))
-        rows += _gain_rows(f"H2 gain {unc} ({'5.8' if tag.endswith('20') else '5.9'})", art.gain, p["K"])
-        trunc = lambda o, q: truncated(o, 2) == q
-        rows += table_rows(f"table {p['table']} H2", _norm_list(design.problem, art.gain, "h2"), p["h2"], order, trunc,
-                           "truncated to 2 decimals")
-        rows += table_rows(f"table {p['table']} LQR", _norm_list(design.problem, lqr.gain, "h2"), p["lqr"], order, trunc,
-                           "truncated to 2 decimals")
-    rows += _quarter_hinf_rows(lqr, progress)
+        design_rows, art = _design_rows("quarter", tag, f"H2 guaranteed-cost bound {unc}", "h2", lqr,
+                                        lambda o, q: round(o, 4) == q, _truncated_match, "truncated to 2 decimals")
+        rows += design_rows[:1] + _gain_rows(f"H2 gain {unc} ({eq})", art.gain, pub[tag]["K"]) + design_rows[1:]
+    for tag, unc in (("hinfgc_20", "±20%"), ("hinfgc_50", "±50%")):
+        progress(f"thesis quarter H-infinity guaranteed cost {unc}")
+        rows += _design_rows("quarter", tag, f"H-infinity guaranteed-cost bound {unc}", "hinf", lqr,
+                             lambda o, q: abs(o - q) <= 0.005, _truncated_match, "truncated to 2 decimals")[0]
+    rows += _quarter_mixed_rows(progress)
     return rows
 
 
@@ -134,26 +163,9 @@ def _infimum_note(problem) -> tuple[float, str]:
     return gmin, f"exact nominal state-feedback H-infinity optimum (Riccati bisection) = {gmin:.4f}"
 
 
-def _quarter_hinf_rows(lqr, progress) -> list[Row]:
-    pub = THESIS["quarter"]
-    rows: list[Row] = []
-    for tag, unc in (("hinfgc_20", "±20%"), ("hinfgc_50", "±50%")):
-        progress(f"thesis quarter H-infinity guaranteed cost {unc}")
-        spec = _spec(f"thesis_quarter_{tag}")
-        design = build_design(spec)
-        art = run_design(spec)
-        gmin, note = _infimum_note(design.problem)
-        p = pub[tag]
-        order = thesis_order(design.polytope, "thesis-quarter")
-        rows.append(compare(f"H-infinity guaranteed-cost bound {unc}", p["bound"], round(art.bound, 4),
-                            abs(art.bound - p["bound"]) <= 0.005, "gamma, Thm 3.6.3; " + note))
-        rows += table_rows(f"table {p['table']} Hinf", _norm_list(design.problem, art.gain, "hinf"), p["hinf"], order,
-                           lambda o, q: truncated(o, 2) == q,
-                           f"truncated to 2 decimals; no gain gives a nominal norm below {gmin:.4f}")
-        rows += table_rows(f"table {p['table']} LQR Hinf", _norm_list(design.problem, lqr.gain, "hinf"), p["lqr"], order,
-                           lambda o, q: truncated(o, 2) == q, "truncated to 2 decimals")
+def _quarter_mixed_rows(progress) -> list[Row]:
     progress("thesis quarter mixed H2/H-infinity ±20%")
-    p = pub["mixed_20"]
+    p = THESIS["quarter"]["mixed_20"]
     spec = _spec("thesis_quarter_mixed_20")
     gc = run_design(_spec("thesis_quarter_hinfgc_20"))
     try:
@@ -161,45 +173,25 @@ def _quarter_hinf_rows(lqr, progress) -> list[Row]:
         ours = round(art.bound, 2)
     except InfeasibleDesign:
         ours = "infeasible"
-    rows.append(compare(f"mixed H2/Hinf bound (gamma = {p['gamma']})", p["bound"], ours,
-                        not isinstance(ours, str) and abs(ours - p["bound"]) / p["bound"] < 0.01,
-                        f"Thm 3.6.1 at every vertex; the smallest gamma any quadratically-stabilizing gain "
-                        f"certifies on this polytope is {gc.bound:.4f} (Thm 3.6.3)"))
-    return rows
+    return [compare(f"mixed H2/Hinf bound (gamma = {p['gamma']})", p["bound"], ours,
+                    not isinstance(ours, str) and abs(ours - p["bound"]) / p["bound"] < 0.01,
+                    f"Thm 3.6.1 at every vertex; the smallest gamma any quadratically-stabilizing gain "
+                    f"certifies on this polytope is {gc.bound:.4f} (Thm 3.6.3)")]
 
 
 def half_rows(progress=print) -> list[Row]:
     pub = THESIS["half"]
-    rows: list[Row] = []
     lqr = run_design(_spec("thesis_half_lqr"))
-    rows += _gain_rows("half-car LQR gain (5.18)", lqr.gain, pub["K_lqr"], scale=1e4, rtol=0.02)
-    for tag, unc, tol in (("h2gc_20", "±20%", 0.05), ("h2gc_50", "±50%", 0.05)):
+    rows = _gain_rows("half-car LQR gain (5.18)", lqr.gain, pub["K_lqr"], scale=1e4, rtol=0.02)
+    within_1 = lambda o, q: abs(o - q) / q < 0.01
+    for tag, unc in (("h2gc_20", "±20%"), ("h2gc_50", "±50%")):
         progress(f"thesis half H2 guaranteed cost {unc}")
-        spec = _spec(f"thesis_half_{tag}")
-        art = run_design(spec)
-        design = build_design(spec)
-        order = thesis_order(design.polytope, "thesis-half")
-        p = pub[tag]
-        rows.append(compare(f"half-car H2 guaranteed-cost bound {unc}", p["bound"], round(art.bound, 4),
-                            abs(art.bound - p["bound"]) / p["bound"] < 0.01, "sqrt(Tr Z), Thm 3.5.2"))
-        within = lambda o, q, t=tol: abs(o - q) / q <= t
-        rows += table_rows(f"table {p['table']} H2", _norm_list(design.problem, art.gain, "h2"), p["h2"], order, within,
-                           f"within {tol:.0%}")
-        rows += table_rows(f"table {p['table']} LQR", _norm_list(design.problem, lqr.gain, "h2"), p["lqr"], order, within,
-                           f"within {tol:.0%}")
+        rows += _design_rows("half", tag, f"half-car H2 guaranteed-cost bound {unc}", "h2", lqr, within_1,
+                             _within(0.05), "within 5%")[0]
     for tag, unc in (("hinfgc_20", "±20%"), ("hinfgc_50", "±50%")):
         progress(f"thesis half H-infinity guaranteed cost {unc}")
-        spec = _spec(f"thesis_half_{tag}")
-        design = build_design(spec)
-        art = run_design(spec)
-        gmin, note = _infimum_note(design.problem)
-        p = pub[tag]
-        rows.append(compare(f"half-car H-infinity guaranteed-cost bound {unc}", p["bound"], round(art.bound, 4),
-                            abs(art.bound - p["bound"]) / p["bound"] < 0.01, "gamma, Thm 3.6.3; " + note))
-        order = thesis_order(design.polytope, "thesis-half")
-        within = lambda o, q: abs(o - q) / q <= 0.05
-        rows += table_rows(f"table {p['table']} Hinf", _norm_list(design.problem, art.gain, "hinf"), p["hinf"], order,
-                           within, f"within 5%; no gain gives a nominal norm below {gmin:.4f}")
+        rows += _design_rows("half", tag, f"half-car H-infinity guaranteed-cost bound {unc}", "hinf", lqr,
+                             within_1, _within(0.05), "within 5%", lqr_table=False)[0]
     return rows
 
 
