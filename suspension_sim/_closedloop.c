@@ -71,9 +71,11 @@ static int cl_check(const cl_loop* L, const cl_sim* S, int i, const double* raw,
     for (int j = 0; j < ns; j++) x += T[(size_t)r * ns + j] * (raw[j] - L->s_offset[j]);
     if (!(fabs(x) <= L->runaway)) return 2;
   }
+  /* MuJoCo restarts the clock when it resets a simulation; half a physics step of slack absorbs the
+     clock's own rounding, which passes 1e-9 s within a minute of simulated time */
   double t;
   L->get_state(S->m, S->d, &t, L->time_sig);
-  if (fabs(t - k * L->dt) > 1e-9) return 3;
+  if (fabs(t - k * L->dt) > 0.5 * L->dt / L->nsub) return 3;
   return 0;
 }
 

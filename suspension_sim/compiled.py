@@ -21,7 +21,6 @@ from __future__ import annotations
 import ctypes
 import importlib
 from concurrent.futures import ThreadPoolExecutor
-from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -61,11 +60,8 @@ def _load() -> tuple[ctypes.CDLL | None, ctypes.CDLL | None, str]:
         getattr(lib, name).restype = ctypes.c_size_t
     if lib.cl_sizeof_loop() != ctypes.sizeof(_Loop) or lib.cl_sizeof_sim() != ctypes.sizeof(_Sim):
         return None, None, "the C extension's structs do not match compiled.py; rebuild it"
-    paths = sorted(Path(mujoco.__file__).parent.glob("libmujoco.so*")) + \
-        sorted(Path(mujoco.__file__).parent.glob("libmujoco*.dylib"))
-    if not paths:
-        return None, None, "MuJoCo's shared library was not found beside the mujoco package"
-    return lib, ctypes.CDLL(str(paths[0])), ""
+    # the bindings' own extension: dlsym on it finds mj_step in the very libmujoco they loaded
+    return lib, ctypes.CDLL(mujoco._functions.__file__), ""
 
 
 _LIB, _MUJOCO, _WHY = _load()
@@ -99,7 +95,7 @@ class CompiledSims:
         self.datas = [mujoco.MjData(m) for m in models]
         for m, d in zip(models, self.datas):
             mujoco.mj_resetDataKeyframe(m, d, key)
-            mujoco.mj_forward(m, d)
+            _forward(m, d)
         self.threads = max(1, min(threads, len(models)))
         self._sims = (_Sim * len(models))()
         for s, m, d in zip(self._sims, models, self.datas):
@@ -109,11 +105,17 @@ class CompiledSims:
 
     def set_state_offsets(self, s0: np.ndarray) -> None:
         """Add ``s0`` (``(nsim, nq + nv + na)``) to ``[qpos; qvel; act]``, then forward."""
+        if s0.shape[0] != len(self.datas):
+            raise ValueError(f"initial state has {s0.shape[0]} rows for {len(self.datas)} simulations")
         for m, d, row in zip(self.models, self.datas, s0):
             d.qpos[:] += row[:m.nq]
             d.qvel[:] = row[m.nq:m.nq + m.nv]
             d.act[:] += row[m.nq + m.nv:]
-            mujoco.mj_forward(m, d)
+            _forward(m, d)
+
+    def raw_states(self) -> np.ndarray:
+        """``[qpos; qvel; act]`` of every simulation, ``(nsim, nq + nv + na)``."""
+        return np.array([np.concatenate([d.qpos, d.qvel, d.act]) for d in self.datas])
 
     def warnings(self) -> np.ndarray:
         """``(nsim, mjNWARNING)`` warning counters."""
@@ -127,6 +129,30 @@ class CompiledSims:
                     nq=m.nq, nv=m.nv, na=m.na, nctrl=m.nu, nx=T.shape[1],
                     arrays=dict(F=F, c=c, s_offset=s_offset, T=T, rec_s=rec_s, rec_ctrl=rec_ctrl,
                                 rec_force=rec_force, rec_length=rec_length))
+
+
+def _forward(m: mujoco.MjModel, d: mujoco.MjData) -> None:
+    """``mj_forward`` with the checks ``Batch.forward`` and ``Batch.reset`` make: a bad state warns and
+    MuJoCo resets it, as it would in ``Batch``."""
+    mujoco.mj_checkPos(m, d)
+    mujoco.mj_checkVel(m, d)
+    mujoco.mj_forward(m, d)
+    mujoco.mj_checkAcc(m, d)
+
+
+def _wait_all(jobs) -> None:
+    """Wait for every job, through any Ctrl-C: their C threads write into arrays Python would free.
+    Then raise the interrupt, if there was one."""
+    interrupted = False
+    for job in jobs:
+        while True:
+            try:
+                job.result()
+                break
+            except KeyboardInterrupt:
+                interrupted = True
+    if interrupted:
+        raise KeyboardInterrupt
 
 
 class _Run:
@@ -159,10 +185,13 @@ class _Run:
         if self.pool is None:
             _LIB.cl_run(L, sims, 0, len(sims), k0, k1)
             return
-        jobs = [self.pool.submit(_LIB.cl_run, L, sims, a, b, k0, k1) for a, b in self.groups]
-        for job in jobs:
-            job.result()
+        # each job holds this _Run, so its arrays outlive the threads that write them
+        _wait_all([self.pool.submit(self._run_group, L, sims, a, b, k0, k1) for a, b in self.groups])
+
+    def _run_group(self, L, sims, i0, i1, k0, k1) -> None:
+        _LIB.cl_run(L, sims, i0, i1, k0, k1)
 
     def close(self) -> None:
+        """End the threads; every job has finished by now (:meth:`run` waits for them)."""
         if self.pool is not None:
-            self.pool.shutdown()
+            self.pool.shutdown(wait=False)

@@ -161,6 +161,7 @@ class _Layout:
         self.feedforward = np.array([c.feedforward for c in models])
         self.struts = list(first.actuator_ctrl)
         self.roads = [list(idx) for idx in first.road_ctrl]
+        self.physics_step = m.opt.timestep
         self.s_offset = np.zeros(m.nq + m.nv + m.na)   # raw [qpos; qvel; act] = s + s_offset
         self.s_offset[:m.nq] = first.qpos_eq
 
@@ -232,8 +233,9 @@ def run_batch(models: list[CompiledModel], heights: np.ndarray, controller: Cont
     actuator : ActuatorSettings
     labels : list of str, optional
     initial_state : ndarray, optional
-        ``(nsim, 2 nv + na)`` offsets of ``[qpos - qpos_eq; qvel; act]`` from
-        the equilibrium keyframe at t = 0.
+        ``(nsim, nq + nv + na)`` offsets of ``[qpos - qpos_eq; qvel; act]``
+        from the equilibrium keyframe at t = 0, or one row for every
+        simulation.
     progress : callable, optional
         Called as ``progress(fraction)`` about every 5% of the run.
     threads : int, optional
@@ -264,7 +266,11 @@ def run_batch(models: list[CompiledModel], heights: np.ndarray, controller: Cont
         raise SuspensionSimError(f"the compiled loop cannot run this: {why}", key="engine")
     sim = (_Compiled if use_c else _Batch)(models, threads)
     if initial_state is not None:
-        sim.set_initial(initial_state)
+        ns = len(layout.s_offset)
+        s0 = np.asarray(initial_state, float)
+        if s0.shape not in ((ns,), (1, ns), (sim.nsim, ns)):
+            raise ValueError(f"initial_state must be ({sim.nsim}, {ns}), (1, {ns}) or ({ns},), got {s0.shape}")
+        sim.set_initial(np.broadcast_to(s0, (sim.nsim, ns)))
     rec = _Recorder(sim, N)
     status = [Status(True) for _ in range(sim.nsim)]
     alive = np.ones(sim.nsim, bool)
@@ -396,20 +402,26 @@ def _compiled_loop(sim, plan, rec, stage, settings, status, alive, N, nsub, prog
                         rec_ctrl=rec.ctrl, rec_force=rec.force, rec_length=rec.length)
     every = max(1, N // 20)
     done = 0   # samples whose states (and inputs, below N) are all recorded
+    interrupted = False
     try:
         while done <= N:
             k1 = min(done + every, N + 1)
             run.run(done, k1)
             done = k1
             if progress is not None:
-                progress(min(done, N) / N)
-    except KeyboardInterrupt:
-        raise _Interrupted(max(done - 1, 0)) from None
+                progress(min(done, N) / N if N else 1.0)
+    except KeyboardInterrupt:   # a chunk that finished but was not counted is dropped, with its stops
+        interrupted = True
     finally:
         run.close()
-        for i in np.flatnonzero(run.stopped_at >= 0):
-            status[i] = _stopped(run.stopped_at[i] * dt, int(run.reason[i]), settings.runaway)
-            alive[i] = False
+    last = N if not interrupted else max(done - 1, 0)
+    if done == 0:
+        rec.s[0] = sim.sims.raw_states()
+    for i in np.flatnonzero((run.stopped_at >= 0) & (run.stopped_at <= last)):
+        status[i] = _stopped(float(run.stopped_at[i] * dt), int(run.reason[i]), settings.runaway)
+        alive[i] = False
+    if interrupted:
+        raise _Interrupted(last)
 
 
 class _Plan:
@@ -509,7 +521,9 @@ def _check(sim, s, alive, status, t, runaway) -> None:
     x = np.einsum("kij,kj->ki", sim.T, s)
     finite = np.isfinite(s).all(axis=1)
     bad = alive & ~(finite & (np.abs(x).max(axis=1, initial=0.0) <= runaway))
-    reset = alive & ~bad & (np.abs(sim.time.reshape(-1) - t) > 1e-9)
+    # MuJoCo restarts the clock when it resets a simulation; half a physics step of slack absorbs the
+    # clock's own rounding, which passes 1e-9 s within a minute of simulated time
+    reset = alive & ~bad & (np.abs(sim.time.reshape(-1) - t) > 0.5 * sim.physics_step)
     for i in np.flatnonzero(bad):
         status[i] = _stopped(t, _NON_FINITE if not finite[i] else _RUNAWAY, runaway)
     for i in np.flatnonzero(reset):

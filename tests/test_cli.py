@@ -73,8 +73,10 @@ def test_output_directory_is_created(tmp_path, capsys):
 
 
 def test_run_engine_flag(tmp_path, capsys):
+    from suspension_sim import compiled
+    auto = "batch" if compiled.unavailable() else "compiled"
     for delay, engine, code, needle in [("false", "batch", 0, "(batch engine)"),
-                                        ("false", "auto", 0, "(compiled engine)"),
+                                        ("false", "auto", 0, f"({auto} engine)"),
                                         ("true", "compiled", 2, "error: engine: the compiled loop cannot run this")]:
         path = tmp_path / f"{engine}.toml"
         path.write_text(quarter_step(artifact("thesis_quarter_lqr", f"delay = {delay}"), 0.05))

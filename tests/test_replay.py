@@ -193,6 +193,8 @@ seed = 3
 def test_the_log_names_its_engine_and_replay_runs_the_same_one(quarter, tmp_path, monkeypatch):
     from suspension_sim import compiled
     from suspension_sim.runner import run_batch
+    if compiled.unavailable():
+        pytest.skip(compiled.unavailable())
     d, s, r, tr = quarter
     assert tr.engine == "compiled"
     on_batch = run_batch(r.models, r.heights, r.controller, s.loop, s.actuator, labels=r.labels, engine="batch")

@@ -24,6 +24,11 @@ from suspension_sim.road import WheelGeometry, parse_road
 from suspension_sim.runner import LoopSettings, run_batch
 from suspension_sim.spec import load_spec
 from suspension_sim.errors import SuspensionSimError
+from suspension_sim import compiled
+
+# the compiled engine's cases skip where the C extension is not built (.ci/run requires it built)
+COMPILED = pytest.param("compiled", marks=pytest.mark.skipif(bool(compiled.unavailable()),
+                                                             reason=compiled.unavailable() or "built"))
 
 ROOT = Path(__file__).resolve().parent.parent
 DT = 1e-3
@@ -269,7 +274,7 @@ def test_large_angles_depart_from_the_linear_plant_at_second_order():
     assert 3 < errors[2] / errors[1] < 8        # relative error grows in proportion to amplitude
 
 
-@pytest.mark.parametrize("engine", ["compiled", "batch"])
+@pytest.mark.parametrize("engine", [COMPILED, "batch"])
 def test_divergent_simulation_is_stopped_and_the_others_go_on(engine):
     opts = mj.PhysicsOptions(unilateral_tyre=False, travel_limits=False, passive=True)
     stable = mj.compile_model("thesis-quarter", nominal_values("thesis-quarter", {"C_s": 6000.0}), opts)
@@ -315,7 +320,7 @@ def test_one_sample_delay_matches_the_delayed_linear_loop():
     assert rel(x_lin, x_now) > 1e-3            # and the delay matters
 
 
-@pytest.mark.parametrize("engine", ["compiled", "batch"])
+@pytest.mark.parametrize("engine", [COMPILED, "batch"])
 def test_mujoco_warning_stops_the_simulation_even_without_runaway_check(tmp_path, monkeypatch, engine):
     monkeypatch.chdir(tmp_path)   # MuJoCo writes MUJOCO_LOG.TXT on a warning
     opts = mj.PhysicsOptions(unilateral_tyre=False, travel_limits=False, passive=True)
@@ -328,7 +333,8 @@ def test_mujoco_warning_stops_the_simulation_even_without_runaway_check(tmp_path
     assert not tr.status[1].ok and "MuJoCo warning" in tr.status[1].reason
 
 
-@pytest.mark.parametrize("delay,engine", [(False, "compiled"), (False, "batch"), (True, "batch")])
+@pytest.mark.parametrize("delay,engine", [pytest.param(False, "compiled", marks=COMPILED.marks), (False, "batch"),
+                                          (True, "batch")])
 def test_ctrl_c_keeps_what_was_simulated(delay, engine):
     cm = mj.compile_model("thesis-quarter")
     ctl = controller_for(artifact("thesis_quarter_lqr"), cm)
@@ -357,6 +363,7 @@ ENGINE_CASES = {   # model: artifact, a mass; each run with a derating, a failur
 
 
 @pytest.mark.parametrize("name", list(ENGINE_CASES))
+@pytest.mark.skipif(bool(compiled.unavailable()), reason=compiled.unavailable() or "built")
 def test_compiled_loop_equals_the_batch_loop(name):
     """The C loop and numpy between ``Batch.step`` calls run the same folded law on the same physics."""
     art, mass = ENGINE_CASES[name]
@@ -378,7 +385,8 @@ def test_compiled_loop_equals_the_batch_loop(name):
             for engine in ("compiled", "batch")}
     a, b = runs["compiled"], runs["batch"]
     assert a.status == b.status and all(st.ok for st in a.status)
-    fields = ("x", "qpos", "qvel", "command", "ctrl", "strut_force", "tyre_force") + (("act",) if a.act.size else ())
+    fields = ("x", "qpos", "qvel", "command", "ctrl", "strut_force", "tyre_force", "tyre_length") + \
+        (("act",) if a.act.size else ())
     for field in fields:
         assert rel(getattr(a, field), getattr(b, field)) <= 1e-12, field
     assert rel(a.x[1], a.x[0]) > 1e-3          # the two parameter points differ
@@ -393,7 +401,49 @@ def test_compiled_engine_refuses_a_law_it_cannot_fold():
                   engine="compiled")
 
 
-def test_the_compiled_loop_is_built_in_this_install():
-    """``pip install`` builds ``_closedloop.c`` where a C compiler exists, as on CI; else the runner is 1.5-2x slower."""
-    from suspension_sim import compiled
-    assert compiled.unavailable() == ""
+
+@pytest.mark.skipif(bool(compiled.unavailable()), reason=compiled.unavailable() or "built")
+def test_engines_agree_on_bad_and_shared_initial_states(tmp_path, monkeypatch):
+    """A NaN or huge initial velocity is checked, and reset by MuJoCo, as ``Batch.forward`` does; one
+    initial row is every simulation's."""
+    monkeypatch.chdir(tmp_path)   # MuJoCo writes MUJOCO_LOG.TXT on a warning
+    cm = mj.compile_model("thesis-quarter")
+    ctl = controller_for(artifact("thesis_quarter_lqr"), cm)
+    settings = LoopSettings(duration=0.1, control_step=DT)
+    heights = step_heights(1, 100, 1e-3)
+    s0 = np.zeros((3, 4))
+    s0[1, 2], s0[2, 3] = np.nan, 1e11
+    runs = [run_batch([cm] * 3, heights, ctl, settings, initial_state=s0, engine=e) for e in ("compiled", "batch")]
+    assert runs[0].status == runs[1].status and not runs[0].status[1].ok and not runs[0].status[2].ok
+    for field in ("x", "command", "tyre_force"):
+        np.testing.assert_array_equal(getattr(runs[0], field), getattr(runs[1], field))
+    one = np.array([0.0, 0.0, 0.05, 0.0])
+    shared = [run_batch([cm] * 2, heights, ctl, settings, initial_state=one, engine=e) for e in ("compiled", "batch")]
+    for tr in shared:
+        assert tr.qvel[0, 0, 0] == tr.qvel[1, 0, 0] == 0.05
+    with pytest.raises(ValueError, match="initial_state must be"):
+        run_batch([cm] * 3, heights, ctl, settings, initial_state=np.zeros((2, 4)))
+
+
+@pytest.mark.parametrize("engine", [COMPILED, "batch"])
+def test_a_run_of_no_control_step_reports_its_progress(engine):
+    cm = mj.compile_model("thesis-quarter")
+    seen = []
+    tr = run_batch([cm], step_heights(1, 0, 0.0), controller_for(artifact("thesis_quarter_lqr"), cm),
+                   LoopSettings(duration=0.0, control_step=DT), progress=seen.append, engine=engine)
+    assert tr.x.shape == (1, 1, 4) and tr.status[0].ok
+    assert seen in ([], [1.0])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("engine", [COMPILED, "batch"])
+def test_a_long_calm_run_is_not_taken_for_a_reset(engine):
+    """MuJoCo's clock is a running sum of the step; its rounding passes 1e-9 s at about 64 s with a
+    0.1 ms step.  A car at rest for 70 s must stay ok."""
+    opts = mj.PhysicsOptions(timestep=1e-4, integrator="Euler", passive=True)
+    cm = mj.compile_model("thesis-quarter", options=opts)
+    N = 7000
+    tr = run_batch([cm], step_heights(1, N, 0.0), Passive(1), LoopSettings(duration=70.0, control_step=1e-2),
+                   engine=engine)
+    assert tr.status[0].ok, tr.status[0]
+    assert np.abs(tr.x[0]).max() < 1e-9
