@@ -45,9 +45,6 @@ class _Loop(ctypes.Structure):
                 ("rec_force", _D), ("rec_length", _D), ("stopped_at", _I), ("reason", _I)]
 
 
-REASONS = {1: "non-finite state", 2: "runaway", 3: "reset"}
-
-
 def _load() -> tuple[ctypes.CDLL | None, ctypes.CDLL | None, str]:
     try:
         module = importlib.import_module("suspension_sim._closedloop")

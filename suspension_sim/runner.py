@@ -169,8 +169,8 @@ class _Layout:
 class _Batch(_Layout):
     """The MuJoCo side on ``mujoco.batch.Batch``: its bound state and the ctrl layout."""
 
-    def __init__(self, models: list[CompiledModel], threads: int | None = None):
-        super().__init__(models)
+    def __init__(self, layout: _Layout, models: list[CompiledModel], threads: int | None = None):
+        vars(self).update(vars(layout))   # the layout run_batch already built
         first = models[0]
         m = first.model
         threads = threads or min(self.nsim, os.cpu_count() or 1)
@@ -201,8 +201,8 @@ class _Batch(_Layout):
 class _Compiled(_Layout):
     """The MuJoCo side as one MjData per simulation, stepped by the C loop (:mod:`.compiled`)."""
 
-    def __init__(self, models: list[CompiledModel], threads: int | None = None):
-        super().__init__(models)
+    def __init__(self, layout: _Layout, models: list[CompiledModel], threads: int | None = None):
+        vars(self).update(vars(layout))   # the layout run_batch already built
         threads = threads or min(self.nsim, os.cpu_count() or 1)
         self.sims = compiled.CompiledSims([c.model for c in models], models[0].key, threads)
 
@@ -264,7 +264,8 @@ def run_batch(models: list[CompiledModel], heights: np.ndarray, controller: Cont
     if engine == "compiled" and not use_c:
         why = compiled.unavailable() or "the law does not fold (dynamic, delayed, rate-limited or per-simulation)"
         raise SuspensionSimError(f"the compiled loop cannot run this: {why}", key="engine")
-    sim = (_Compiled if use_c else _Batch)(models, threads)
+    engine = "compiled" if use_c else "batch"
+    sim = (_Compiled if use_c else _Batch)(layout, models, threads)
     if initial_state is not None:
         ns = len(layout.s_offset)
         s0 = np.asarray(initial_state, float)
@@ -286,15 +287,11 @@ def run_batch(models: list[CompiledModel], heights: np.ndarray, controller: Cont
         rec.truncate(k)
         if fast:
             rec.unfold(plan, sim)
-        tr = rec.finish(sim, first, models, heights[:k + 1], labels, settings, status, interrupted=True)
-        tr.engine = "compiled" if use_c else "batch"
-        return tr
+        return rec.finish(sim, first, models, heights[:k + 1], labels, settings, status, engine, interrupted=True)
     if fast:
         rec.unfold(plan, sim)
     _check_warnings(sim, status, N * dt)
-    tr = rec.finish(sim, first, models, heights, labels, settings, status)
-    tr.engine = "compiled" if use_c else "batch"
-    return tr
+    return rec.finish(sim, first, models, heights, labels, settings, status, engine)
 
 
 class _Interrupted(Exception):
@@ -566,7 +563,7 @@ class _Recorder:
         for name in ("command", "ctrl", "limited", "force", "length"):
             setattr(self, name, getattr(self, name)[:k])
 
-    def finish(self, sim, first, models, heights, labels, settings, status,
+    def finish(self, sim, first, models, heights, labels, settings, status, engine: str,
                interrupted: bool = False) -> Trajectories:
         sw = lambda a: np.ascontiguousarray(a.swapaxes(0, 1))
         tyres = [idx[0] for idx in first.road_ctrl]
@@ -582,4 +579,4 @@ class _Recorder:
             qvel=s[:, :, m.nq:m.nq + m.nv], act=s[:, :, m.nq + m.nv:], road=heights[:-1],
             command=sw(self.command), ctrl=sw(self.ctrl[:, :, struts]), strut_force=sw(self.force[:, :, struts]),
             tyre_force=sw(self.force[:, :, tyres]), tyre_length=sw(self.length[:, :, tyres]),
-            rate_limited=sw(self.limited), status=status, interrupted=interrupted)
+            rate_limited=sw(self.limited), status=status, interrupted=interrupted, engine=engine)

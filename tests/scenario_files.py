@@ -11,12 +11,13 @@ def artifact(name: str, *extra: str) -> str:
     return "\n".join([f'kind = "artifact"', f'path = "{REPO / "controllers" / f"{name}.json"}"', *extra])
 
 
-def quarter_step(controller: str, duration: float) -> str:
-    """The quarter car on a 2 cm road step under ``controller`` (a [controller] body); [timing] last."""
+def quarter_step(controller: str, duration: float, tables: str = "", seed: int | None = None) -> str:
+    """The quarter car on a 2 cm road step under ``controller`` (a [controller] body); ``tables`` go
+    between [model] and [road] ([model.uncertainty], [actuator], ...); [timing] last."""
     return f"""
 [model]
 name = "thesis-quarter"
-
+{tables.strip()}
 [road]
 kind = "step"
 amplitude = 0.02
@@ -27,7 +28,7 @@ amplitude = 0.02
 [timing]
 control_step = 1e-3
 duration = {duration}
-"""
+""" + ("" if seed is None else f"seed = {seed}\n")
 
 
 def lift_off(purpose: str, fault_time: float, duration: float, seed: int = 0) -> str:

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from scenario_files import quarter_step
 from suspension_sim.cli import main
 from suspension_sim.log import read_log, write_run
 from suspension_sim.replay import replay
@@ -169,22 +170,8 @@ def test_other_versions_compare_within_the_tolerance(quarter, tmp_path, monkeypa
 ], ids=["passive", "skyhook", "delay_noise_rate_limit"])
 def test_other_controllers_and_the_general_loop_replay(controller, tmp_path, capsys):
     sc = tmp_path / "c.toml"
-    sc.write_text(f"""
-[model]
-name = "thesis-quarter"
-[model.uncertainty]
-M_s = 0.2
-[actuator]
-rate_limit = 2e5
-[road]
-kind = "step"
-amplitude = 0.02
-[controller]
-{controller}
-[timing]
-duration = 0.2
-seed = 3
-""")
+    sc.write_text(quarter_step(controller, 0.2, "[model.uncertainty]\nM_s = 0.2\n[actuator]\nrate_limit = 2e5",
+                               seed=3))
     log = _run_and_move(sc, tmp_path, capsys)
     assert main(["replay", str(log)]) == 0
     assert "identical" in capsys.readouterr().out
