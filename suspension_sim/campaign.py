@@ -127,11 +127,12 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
+from . import resources
 from .config import Table, load_toml
 from .errors import SuspensionSimError
 from .metrics import Metrics
 
-REPO_CONTROLLERS = Path(__file__).resolve().parent.parent / "controllers"
+REPO_CONTROLLERS = resources.folder("controllers")
 PHYSICS_SWITCHES = ("unilateral_tyre", "travel_limits")
 METRIC_FIELDS = tuple(f for f in Metrics.__dataclass_fields__ if f not in ("label", "ok", "status"))
 COLUMNS = ("job", "batch", "controller", "point", "point_kind", "distance", "road", "fault_actuator",

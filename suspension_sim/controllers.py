@@ -19,10 +19,10 @@ from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
-import scipy.linalg
 
 from .artifact import Artifact
 from .errors import SuspensionSimError
+from .lti import zoh
 
 
 @dataclass(frozen=True)
@@ -119,11 +119,8 @@ class DynamicFeedback:
     name: str = "dynamic-feedback"
 
     def law(self, n_states: int, control_step: float) -> Law:
-        n, m = self.Ac.shape[0], self.Bc.shape[1]
-        big = np.zeros((n + m, n + m))
-        big[:n, :n], big[:n, n:] = self.Ac, self.Bc
-        E = scipy.linalg.expm(big * control_step)
-        return Law(self.M, self.W, self.Dc, E[:n, :n], E[:n, n:], self.Cc)
+        Ad, Bd = zoh(self.Ac, self.Bc, control_step)
+        return Law(self.M, self.W, self.Dc, Ad, Bd, self.Cc)
 
 
 def from_artifact(artifact: Artifact, model: str, states: tuple[str, ...],

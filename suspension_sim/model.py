@@ -34,18 +34,18 @@ the true rotations for the half and full car).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Mapping, Sequence
 
 import mujoco
 import numpy as np
-import scipy.linalg
 
+from . import resources
 from .errors import SuspensionSimError
+from .lti import zoh
 from .parameters import efficiency_key
 from .plants import Plant, get_model, nominal_values
 
-MJCF_ROOT = Path(__file__).resolve().parent.parent / "mjcf"
+MJCF_ROOT = resources.folder("mjcf")
 WHEEL_INERTIA = 1e-9     # kg m^2: wheel rotational inertia, negligible but > 0
 TYRE_FORCE_MAX = 1e10    # N: upper end of the unilateral tyre's forcerange
 _INTEGRATORS = {"RK4": mujoco.mjtIntegrator.mjINT_RK4, "Euler": mujoco.mjtIntegrator.mjINT_EULER,
@@ -611,9 +611,6 @@ def _to_plant(compiled: CompiledModel, A: np.ndarray, B: np.ndarray):
 
 def discretize(plant: Plant, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Zero-order-hold discretization ``(Ad, B1d, B2d)`` of ``plant`` (matrix exponential)."""
-    n, n1 = plant.n_states, plant.B1.shape[1]
-    B = np.hstack([plant.B1, plant.B2])
-    M = np.zeros((n + B.shape[1], n + B.shape[1]))
-    M[:n, :n], M[:n, n:] = plant.A, B
-    E = scipy.linalg.expm(M * dt)
-    return E[:n, :n], E[:n, n:n + n1], E[:n, n + n1:]
+    n1 = plant.B1.shape[1]
+    Ad, Bd = zoh(plant.A, np.hstack([plant.B1, plant.B2]), dt)
+    return Ad, Bd[:, :n1], Bd[:, n1:]

@@ -12,19 +12,18 @@ import dataclasses
 import itertools
 import math
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Callable, Iterable
 
 import numpy as np
 
-from . import analysis
+from . import analysis, resources
 from .design import build_design, run_design
 from .errors import InfeasibleDesign
 from .published import PAPER, THESIS, VERTEX_ORDER
 from .spec import load_spec
 from .verification import norms_of
 
-CONTROLLERS = Path(__file__).resolve().parent.parent / "controllers"
+CONTROLLERS = resources.folder("controllers")
 
 
 @dataclass(frozen=True)

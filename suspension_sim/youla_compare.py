@@ -21,16 +21,17 @@ from pathlib import Path
 
 import numpy as np
 
+from . import resources
 from .artifact import load_artifact
 from .errors import InfeasibleDesign
 from .plants import build_plant
 from .spec import load_spec
 from .synthesis import youla
 
-ROOT = Path(__file__).resolve().parent.parent
-YOULA = ROOT / "controllers" / "thesis_quarter_youla.json"
-LQR = ROOT / "controllers" / "thesis_quarter_lqr.json"
-SPEC = ROOT / "controllers" / "thesis_quarter_youla.toml"
+CONTROLLERS = resources.folder("controllers")
+YOULA = CONTROLLERS / "thesis_quarter_youla.json"
+LQR = CONTROLLERS / "thesis_quarter_lqr.json"
+SPEC = CONTROLLERS / "thesis_quarter_youla.toml"
 
 
 def designs(youla_path: Path = YOULA, lqr_path: Path = LQR) -> dict[str, youla.SS]:

@@ -9,15 +9,33 @@ import argparse
 import os
 import sys
 
+from .. import __version__
 from ..errors import SuspensionSimError
 from . import campaign, inspect, linearity, replay, report, reproduce, run, synth
+
+DESCRIPTION = """\
+Active-suspension controllers designed with LMIs, run closed loop in MuJoCo physics.
+
+The workflow:
+  synth SPEC        design a controller from a spec and verify it (writes an artifact)
+  run SCENARIO      simulate it at nominal and every polytope vertex (writes an MCAP log)
+  inspect | replay | report LOG
+                    read a log, re-simulate it bit for bit, or draw its figures
+  campaign FILE     sweep controllers over uncertainty, roads and faults
+  reproduce         the seeds' published numbers beside ours
+
+Shipped specs, scenarios and campaigns run by name from any folder, e.g.
+  suspension-sim run bench_sof_15s
+Logs open in Foxglove with the shipped layout (layouts/suspension_sim.foxglove.json)."""
 
 SUBCOMMANDS = (synth, reproduce, run, linearity, inspect, campaign, replay, report)
 
 
 def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="suspension-sim", description=__doc__.splitlines()[0])
-    sub = p.add_subparsers(dest="command", required=True)
+    p = argparse.ArgumentParser(prog="suspension-sim", description=DESCRIPTION,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for module in SUBCOMMANDS:
         module.register(sub)
     return p

@@ -7,11 +7,13 @@ from pathlib import Path
 
 from ..campaign import format_summary, load_campaign, progress_bar, run_campaign
 from ..runner import ENGINES
+from .inputs import resolve
 
 
 def register(sub) -> None:
     p = sub.add_parser("campaign", help="run a robustness campaign (controllers x points x roads x faults)")
-    p.add_argument("campaign", help="campaign file (TOML), e.g. campaigns/quarter_beyond_polytope.toml")
+    p.add_argument("campaign", help="campaign file (TOML), or the name of a shipped one, "
+                                          "e.g. quarter_beyond_polytope")
     p.add_argument("-o", "--output", help="results directory (default out/<campaign name>); "
                                           "a rerun into it resumes, skipping finished batches")
     p.add_argument("--scheduler", help="Dask distributed scheduler, tcp://HOST:PORT (default: local cores)")
@@ -33,8 +35,9 @@ def run(args) -> int:
 
     if args.workers is not None and args.workers < 1:
         raise SuspensionSimError(f"--workers must be >= 1, got {args.workers}")
-    out = Path(args.output or Path("out") / Path(args.campaign).stem)
-    campaign = load_campaign(args.campaign, synth_dir=out / "controllers")
+    path = resolve(args.campaign, ("campaigns",))[0]
+    out = Path(args.output or Path("out") / Path(path).stem)
+    campaign = load_campaign(path, synth_dir=out / "controllers")
     say = (lambda msg: None) if args.quiet else (lambda msg: print(msg, file=sys.stderr, flush=True))
     where = args.scheduler or f"{args.workers or 'all'} local worker(s)"
     say(f"campaign {campaign.name}: {campaign.n_simulations} simulations in {campaign.n_batches} batches "

@@ -5,6 +5,7 @@ import numpy as np
 
 from ..linearity import linear_limit, step_sweep
 from ..scenario import build_run, load_scenario
+from .inputs import resolve
 
 DEFAULT_AMPLITUDES = (0.001, 0.005, 0.01, 0.02, 0.03, 0.04, 0.05, 0.06, 0.08, 0.10)
 
@@ -19,7 +20,7 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    r = build_run(load_scenario(args.scenario))
+    r = build_run(load_scenario(resolve(args.scenario, ("scenarios",))[0]))
     points = step_sweep(r.models[0], r.controller, sorted(args.amplitudes), duration=r.scenario.loop.duration,
                         dt=r.scenario.loop.control_step)
     print(f"{r.scenario.name}: step response / amplitude against the linear loop ({r.models[0].name}, "

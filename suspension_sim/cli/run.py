@@ -12,11 +12,12 @@ from ..model import probes
 from ..runner import ENGINES, run_batch
 from ..scenario import build_run, load_scenario
 from ..errors import SuspensionSimError
+from .inputs import resolve
 
 
 def register(sub) -> None:
     p = sub.add_parser("run", help="run a scenario (every simulation of its sweep) and print metrics")
-    p.add_argument("scenario", help="scenario file (TOML), e.g. scenarios/bench_sof_15s.toml")
+    p.add_argument("scenario", help="scenario file (TOML), or the name of a shipped one, e.g. bench_sof_15s")
     p.add_argument("-o", "--output", metavar="RUN.mcap",
                    help="write the run log (MCAP) here; default out/<scenario name>.mcap")
     p.add_argument("--json", help="write the metrics as JSON here")
@@ -28,7 +29,7 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    scenario = load_scenario(args.scenario)
+    scenario = load_scenario(resolve(args.scenario, ("scenarios",))[0])
     say = (lambda *a: None) if args.quiet else (lambda msg: print(msg, file=sys.stderr, flush=True))
     say(f"scenario {scenario.name}: {scenario.model}, {scenario.loop.duration:g} s, "
         f"control {scenario.loop.control_step * 1e3:g} ms / physics {scenario.physics.timestep * 1e3:g} ms")

@@ -6,20 +6,26 @@ from pathlib import Path
 
 from ..design import run_design
 from ..spec import load_spec
+from .inputs import resolve
 
 
 def register(sub) -> None:
     p = sub.add_parser("synth", help="synthesize a controller from a design spec")
     p.add_argument("spec", help="design spec (TOML), e.g. controllers/thesis_quarter_h2gc_20.toml")
-    p.add_argument("-o", "--output", help="artifact JSON to write (default: next to the spec, .json)")
+    p.add_argument("-o", "--output", help="artifact JSON to write (default: next to the spec, .json; for a shipped "
+                                            "spec, NAME.json here)")
     p.set_defaults(run=run)
 
 
 def run(args) -> int:
-    spec = load_spec(args.spec)
+    path, shipped = resolve(args.spec, ("controllers",))
+    spec = load_spec(path)
     print(f"synthesizing {spec.name}: {spec.method} on {spec.model}", file=sys.stderr)
     artifact = run_design(spec)
-    out = Path(args.output) if args.output else Path(args.spec).with_suffix(".json")
+    if args.output:
+        out = Path(args.output)
+    else:   # never into the installed package
+        out = Path(f"{spec.name}.json") if shipped else Path(args.spec).with_suffix(".json")
     artifact.save(out)
     print(summary(artifact))
     print(f"wrote {out}")

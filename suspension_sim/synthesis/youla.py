@@ -58,10 +58,10 @@ from dataclasses import dataclass, field
 
 import cvxpy as cp
 import numpy as np
-import scipy.linalg as sla
 import scipy.signal
 
 from ..errors import InfeasibleDesign, SuspensionSimError
+from ..lti import zoh
 from .lmi import SolveInfo, solve
 
 INPUTS = ("r", "y_c", "y_s")
@@ -178,11 +178,7 @@ class SS:
     def step(self, t: np.ndarray) -> np.ndarray:
         """Unit-step response on the uniform grid ``t`` (exact): ``(len(t), ny, nu)``."""
         n, m = self.A.shape[0], self.B.shape[1]
-        dt = t[1] - t[0]
-        big = np.zeros((n + m, n + m))
-        big[:n, :n], big[:n, n:] = self.A, self.B
-        E = sla.expm(big * dt)
-        Phi, Gam = E[:n, :n], E[:n, n:]
+        Phi, Gam = zoh(self.A, self.B, t[1] - t[0])
         x = np.zeros((n, m))
         out = np.empty((len(t), self.C.shape[0], m))
         for k in range(len(t)):
