@@ -45,7 +45,52 @@ class _Loop(ctypes.Structure):
                 ("rec_force", _D), ("rec_length", _D), ("stopped_at", _I), ("reason", _I)]
 
 
-def _load() -> tuple[ctypes.CDLL | None, ctypes.CDLL | None, str]:
+class MujocoInternals:
+    """The one place that reaches past MuJoCo's public Python API, for the C loop.
+
+    The loop needs the C functions ``mj_step`` and ``mj_getState`` of the very
+    ``libmujoco`` the bindings loaded (a second copy of the library would be a
+    different MuJoCo), and the C addresses of ``MjModel``/``MjData``.  The
+    bindings expose neither publicly (checked in MuJoCo 4.1: no library
+    handle, path or function-pointer API; ``mujoco.HEADERS_DIR`` is for
+    compiling, not loading), so this class uses two private names:
+
+    * ``mujoco._functions``, the bindings' own extension module: it links
+      libmujoco, so ``dlsym`` on it finds the functions in that library;
+    * ``MjModel._address`` / ``MjData._address`` (the struct's C address).
+
+    If a MuJoCo release drops either, :meth:`load` raises ``ImportError``
+    naming it, the runner falls back to its numpy loop (:func:`unavailable`
+    says why), and ``tests/test_compiled.py`` fails.
+    """
+
+    def __init__(self, library: ctypes.CDLL):
+        self.mj_step = ctypes.cast(library.mj_step, ctypes.c_void_p)
+        self.mj_getState = ctypes.cast(library.mj_getState, ctypes.c_void_p)
+
+    @classmethod
+    def load(cls) -> "MujocoInternals":
+        """Find MuJoCo's C functions in the library the bindings loaded."""
+        path = getattr(getattr(mujoco, "_functions", None), "__file__", None)
+        if path is None:
+            raise ImportError(f"mujoco {mujoco.__version__} has no mujoco._functions extension module: "
+                              "the compiled loop cannot find mj_step")
+        try:
+            return cls(ctypes.CDLL(path))
+        except AttributeError as exc:     # a symbol ctypes cannot find
+            raise ImportError(f"mujoco {mujoco.__version__}: {exc}") from None
+
+    @staticmethod
+    def address(struct: mujoco.MjModel | mujoco.MjData) -> int:
+        """The C address of an ``MjModel`` or ``MjData``."""
+        try:
+            return int(struct._address)
+        except AttributeError:
+            raise ImportError(f"mujoco {mujoco.__version__}: {type(struct).__name__} has no _address; "
+                              "the compiled loop cannot pass it to C") from None
+
+
+def _load() -> tuple[ctypes.CDLL | None, MujocoInternals | None, str]:
     try:
         module = importlib.import_module("suspension_sim._closedloop")
     except ImportError as exc:
@@ -57,8 +102,12 @@ def _load() -> tuple[ctypes.CDLL | None, ctypes.CDLL | None, str]:
         getattr(lib, name).restype = ctypes.c_size_t
     if lib.cl_sizeof_loop() != ctypes.sizeof(_Loop) or lib.cl_sizeof_sim() != ctypes.sizeof(_Sim):
         return None, None, "the C extension's structs do not match compiled.py; rebuild it"
-    # the bindings' own extension: dlsym on it finds mj_step in the very libmujoco they loaded
-    return lib, ctypes.CDLL(mujoco._functions.__file__), ""
+    try:
+        internals = MujocoInternals.load()
+        MujocoInternals.address(mujoco.MjModel.from_xml_string("<mujoco/>"))
+    except ImportError as exc:
+        return None, None, str(exc)
+    return lib, internals, ""
 
 
 _LIB, _MUJOCO, _WHY = _load()
@@ -96,7 +145,7 @@ class CompiledSims:
         self.threads = max(1, min(threads, len(models)))
         self._sims = (_Sim * len(models))()
         for s, m, d in zip(self._sims, models, self.datas):
-            s.m, s.d = m._address, d._address
+            s.m, s.d = MujocoInternals.address(m), MujocoInternals.address(d)
             s.qpos, s.qvel, s.act, s.ctrl = _ptr(d.qpos), _ptr(d.qvel), _ptr(d.act), _ptr(d.ctrl)
             s.force, s.length = _ptr(d.actuator_force), _ptr(d.actuator_length)
 
@@ -163,8 +212,7 @@ class _Run:
         self.arrays = arrays     # kept alive while C holds their addresses
         self.stopped_at = np.full(n, -1, np.intc)
         self.reason = np.zeros(n, np.intc)
-        L = _Loop(step=ctypes.cast(_MUJOCO.mj_step, ctypes.c_void_p),
-                  get_state=ctypes.cast(_MUJOCO.mj_getState, ctypes.c_void_p),
+        L = _Loop(step=_MUJOCO.mj_step, get_state=_MUJOCO.mj_getState,
                   time_sig=int(mujoco.mjtState.mjSTATE_TIME), N=N, nsub=nsub, nsim=n, nq=nq, nv=nv,
                   na=na, nctrl=nctrl, nact=nctrl, nx=nx, check_every=check_every, dt=dt, runaway=runaway)
         for name, a in arrays.items():

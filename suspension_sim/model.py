@@ -2,11 +2,13 @@
 
 Each plant name maps to an MJCF directory under ``mjcf/`` (``thesis-quarter``
 -> ``quarter_car``, ``thesis-half`` -> ``half_car``, ``thesis-full`` ->
-``full_car``, ``quanser-bench`` -> ``quanser_bench``).  The XML holds
-placeholders only; :func:`build_spec` loads it into an :class:`mujoco.MjSpec`
-and sets every mass, inertia, stiffness, damping, gain, static force and
-offset from a parameter dict (the output of
-:func:`suspension_sim.plants.nominal_values`).
+``full_car``, ``quanser-bench`` -> ``quanser_bench``).  The XML carries the
+nominal values, so it opens on its own in MuJoCo; :func:`build_spec` loads it
+into an :class:`mujoco.MjSpec` and sets every mass, inertia, stiffness,
+damping, gain, static force and offset again from a parameter dict (the output
+of :func:`suspension_sim.plants.nominal_values`), so ``parameters.py`` stays
+the single source (``tests/test_model.py`` holds the nominal file and the
+built model equal, bit for bit).
 
 Conventions shared by all models (see each model's README.md):
 

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from suspension_sim import model as mj
+from suspension_sim.errors import SuspensionSimError
 from suspension_sim.plants import build_plant, nominal_values
 
 NAMES = ["thesis-quarter", "thesis-half", "thesis-full", "quanser-bench"]
@@ -179,10 +180,12 @@ def test_bare_models_compile_and_unknown_names_fail():
     for name in NAMES:
         cm = mj.compile_model(name, scene=False)
         assert cm.model.nmocap == 0
-    with pytest.raises(Exception, match="unknown model"):
+    with pytest.raises(SuspensionSimError, match="unknown model") as info:
         mj.compile_model("nope")
-    with pytest.raises(Exception, match="unknown integrator"):
+    assert info.value.key == "plant.model"
+    with pytest.raises(SuspensionSimError, match="unknown integrator") as info:
         mj.compile_model("thesis-quarter", options=mj.PhysicsOptions(integrator="leapfrog"))
+    assert info.value.key == "physics.integrator"
 
 
 @pytest.mark.parametrize("name", NAMES)
@@ -202,3 +205,124 @@ def test_small_road_step_trajectory_matches_linear_plant(name):
         x = Ad @ x + B1d @ w
         peak, err = max(peak, np.abs(x).max()), max(err, np.abs(mj.plant_state(cm, d) - x).max())
     assert err <= 1e-4 * peak
+
+
+# ---------------------------------------------------------------- the raw MJCF files
+
+SCENES = sorted(mj.MJCF_ROOT.glob("**/scene*.xml"))
+DIRECTORY_MODEL = {lay.directory: name for name, lay in mj.LAYOUTS.items()}
+
+
+def numeric_fields(m: mujoco.MjModel) -> dict[str, np.ndarray]:
+    """Every numeric field of ``m`` and of ``m.opt`` (sizes, arrays, options), by name."""
+    fields = {}
+    for owner, prefix in ((m, ""), (m.opt, "opt.")):
+        for key in dir(owner):
+            value = getattr(owner, key) if not key.startswith("_") else None
+            if isinstance(value, (np.ndarray, int, float)) and not isinstance(value, bool):
+                fields[prefix + key] = np.asarray(value)
+    return fields
+
+
+def bitwise_differences(a: mujoco.MjModel, b: mujoco.MjModel) -> dict[str, str]:
+    """The fields where ``a`` and ``b`` differ in any bit (``-0.0`` is not ``0.0``)."""
+    fa, fb = numeric_fields(a), numeric_fields(b)
+    out = {k: "missing" for k in set(fa) ^ set(fb)}
+    for k in set(fa) & set(fb):
+        x, y = fa[k], fb[k]
+        if x.shape != y.shape or x.dtype != y.dtype:
+            out[k] = f"shape/dtype {x.shape} {x.dtype} vs {y.shape} {y.dtype}"
+        elif x.tobytes() != y.tobytes():
+            i = np.argwhere(x.view(np.uint8).reshape(x.size, -1) != y.view(np.uint8).reshape(y.size, -1))[0, 0]
+            out[k] = f"[{np.unravel_index(i, x.shape)}] {x.ravel()[i]!r} (file) vs {y.ravel()[i]!r} (parameters.py)"
+    return out
+
+
+def noisy_run(m: mujoco.MjModel, n_steps: int, seed: int = 0) -> tuple[mujoco.MjData, np.ndarray]:
+    """Step ``m`` from its ``equilibrium`` keyframe with piecewise-constant random controls.
+
+    Each control is redrawn every 10 ms, uniformly over its ctrlrange where it
+    has one, else over the keyframe's ctrl +- a range by kind: road height
+    +-2 cm (tyre), road velocity +-0.1 m/s (bench tyre, road damper), strut
+    force from 0 to twice its static force (at least +-20 N).  Returns the data
+    and the ``[qpos, qvel, act]`` trajectory.
+    """
+    d = mujoco.MjData(m)
+    key = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_KEY, "equilibrium")
+    mujoco.mj_resetDataKeyframe(m, d, key)
+    centre = m.key_ctrl[key].copy()
+    radius = np.empty(m.nu)
+    for i in range(m.nu):
+        name = m.actuator(i).name
+        if name.startswith("strut"):
+            radius[i] = max(abs(centre[i]), 20.0)
+        else:
+            radius[i] = 0.1 if m.actuator_dyntype[i] == mujoco.mjtDyn.mjDYN_INTEGRATOR or name == "road_damper" else 0.02
+    limited = m.actuator_ctrllimited.astype(bool)
+    centre[limited] = m.actuator_ctrlrange[limited].mean(axis=1)
+    radius[limited] = np.diff(m.actuator_ctrlrange[limited], axis=1).ravel() / 2
+    rng = np.random.default_rng(seed)
+    hold = max(1, round(0.01 / m.opt.timestep))
+    traj = []
+    for k in range(n_steps):
+        if k % hold == 0:
+            d.ctrl[:] = centre + radius * rng.uniform(-1.0, 1.0, m.nu)
+            if m.nu and "road_damper" in [m.actuator(i).name for i in range(m.nu)]:   # one road velocity
+                d.ctrl[1] = d.ctrl[0]
+        mujoco.mj_step(m, d)
+        traj.append(np.r_[d.qpos, d.qvel, d.act])
+    return d, np.array(traj)
+
+
+def test_every_model_folder_has_a_scene():
+    assert sorted({p.parent.name for p in SCENES}) == sorted(DIRECTORY_MODEL)
+
+
+@pytest.mark.parametrize("path", SCENES, ids=lambda p: f"{p.parent.name}/{p.name}")
+def test_raw_scene_steps_with_noisy_controls_without_warnings(path):
+    m = mujoco.MjModel.from_xml_path(str(path))
+    d, traj = noisy_run(m, round(3.0 / m.opt.timestep))
+    assert [w.number for w in d.warning] == [0] * len(d.warning)
+    assert np.isfinite(traj).all()
+    assert np.ptp(traj[:, :m.nq], axis=0).max() > 1e-3   # the noise moved the car
+
+
+@pytest.mark.parametrize("directory", sorted(DIRECTORY_MODEL))
+@pytest.mark.parametrize("scene", [True, False], ids=["scene", "bare"])
+def test_raw_file_is_the_nominal_model_of_parameters_py(directory, scene):
+    """The XML alone compiles to exactly the model that build_spec makes from parameters.py."""
+    name = DIRECTORY_MODEL[directory]
+    path = mj.MJCF_ROOT / directory / ("scene.xml" if scene else f"{directory}.xml")
+    raw = mujoco.MjModel.from_xml_path(str(path))
+    built = mj.compile_model(name, scene=scene).model
+    assert bitwise_differences(raw, built) == {}
+    _, a = noisy_run(raw, 500, seed=1)
+    _, b = noisy_run(built, 500, seed=1)
+    assert a.tobytes() == b.tobytes()
+
+
+def test_bitwise_comparison_sees_a_changed_value():
+    m = mj.compile_model("thesis-quarter").model
+    other = mj.compile_model("thesis-quarter", {"K_p": 1.559e5 * (1 + 1e-15)}).model
+    assert set(bitwise_differences(m, other)) >= {"actuator_gainprm", "actuator_biasprm"}
+    signed = mj.compile_model("thesis-quarter").model
+    signed.actuator_biasprm[0, 2] = 0.0     # the file's -0 is not 0
+    assert set(bitwise_differences(m, signed)) == {"actuator_biasprm"}
+
+
+@pytest.mark.parametrize("directory", sorted(DIRECTORY_MODEL))
+def test_raw_equilibrium_keyframe_is_at_rest(directory):
+    m = mujoco.MjModel.from_xml_path(str(mj.MJCF_ROOT / directory / "scene.xml"))
+    d = mujoco.MjData(m)
+    mujoco.mj_resetDataKeyframe(m, d, mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_KEY, "equilibrium"))
+    q0 = d.qpos.copy()
+    mujoco.mj_step(m, d, nstep=2000)
+    assert np.abs(d.qpos - q0).max() < 1e-12 and np.abs(d.qvel).max() < 1e-12
+
+
+@pytest.mark.parametrize("directory", sorted(DIRECTORY_MODEL))
+def test_model_folder_has_menagerie_files(directory):
+    folder = mj.MJCF_ROOT / directory
+    for f in ("README.md", "LICENSE", "CHANGELOG.md", f"{directory}.xml", "scene.xml"):
+        assert (folder / f).is_file(), f
+    assert (folder / "LICENSE").read_text() == (mj.MJCF_ROOT / "quarter_car" / "LICENSE").read_text()

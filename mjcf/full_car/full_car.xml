@@ -2,9 +2,12 @@
   Thesis 7-DOF full car with anti-roll bars (Camino dos Santos 1998, ch. 4 §4.5,
   appendix A, eqs. A.45-A.51 / A.31-A.37).
 
-  Placeholder values only: suspension_sim.model.build_spec() overwrites every
-  mass, inertia, stiffness, damping, gain, static force and corner offset from
-  suspension_sim.parameters ("thesis-full").  See README.md.
+  Nominal values of suspension_sim/parameters.py ("thesis-full"), written out so the
+  file opens on its own (python -m mujoco.viewer --mjcf=mjcf/full_car/scene.xml, then
+  load the "equilibrium" keyframe).  suspension_sim.model.build_spec() sets
+  every physical value from parameters.py again; tests/test_model.py proves
+  this file compiles to exactly that nominal model (every field, bit for bit),
+  so change a value in parameters.py and here together.  See README.md.
 
   Axes: x forward, y left, z up.  Joint zero is the static equilibrium.
   heave       : body centre-of-mass vertical displacement y_c (m)
@@ -57,29 +60,29 @@
       <joint name="heave" type="slide" axis="0 0 1"/>
       <joint name="roll" type="hinge" axis="1 0 0"/>
       <joint name="pitch" type="hinge" axis="0 1 0"/>
-      <inertial pos="0 0 0" mass="1" diaginertia="1 1 1"/>
-      <geom name="body" class="body_visual" type="box" size="2.1 0.6 0.15"/>
+      <inertial pos="0 0 0" mass="1460" diaginertia="460 2460 2920"/>
+      <geom name="body" class="body_visual" type="box" pos="-0.35 0 0" size="1.85 0.6 0.15"/>
       <body name="wheel_de" pos="1.1 0.75 0">
         <joint name="travel_de" class="travel"/>
-        <inertial pos="0 0 0" mass="1" diaginertia="1e-9 1e-9 1e-9"/>
+        <inertial pos="0 0 0" mass="40" diaginertia="1e-9 1e-9 1e-9"/>
         <geom name="wheel_de" class="wheel_visual"/>
         <site name="tyre_de"/>
       </body>
       <body name="wheel_dd" pos="1.1 -0.75 0">
         <joint name="travel_dd" class="travel"/>
-        <inertial pos="0 0 0" mass="1" diaginertia="1e-9 1e-9 1e-9"/>
+        <inertial pos="0 0 0" mass="40" diaginertia="1e-9 1e-9 1e-9"/>
         <geom name="wheel_dd" class="wheel_visual"/>
         <site name="tyre_dd"/>
       </body>
       <body name="wheel_te" pos="-1.8 0.75 0">
         <joint name="travel_te" class="travel"/>
-        <inertial pos="0 0 0" mass="1" diaginertia="1e-9 1e-9 1e-9"/>
+        <inertial pos="0 0 0" mass="35.5" diaginertia="1e-9 1e-9 1e-9"/>
         <geom name="wheel_te" class="wheel_visual"/>
         <site name="tyre_te"/>
       </body>
       <body name="wheel_td" pos="-1.8 -0.75 0">
         <joint name="travel_td" class="travel"/>
-        <inertial pos="0 0 0" mass="1" diaginertia="1e-9 1e-9 1e-9"/>
+        <inertial pos="0 0 0" mass="35.5" diaginertia="1e-9 1e-9 1e-9"/>
         <geom name="wheel_td" class="wheel_visual"/>
         <site name="tyre_td"/>
       </body>
@@ -98,10 +101,10 @@
   </tendon>
 
   <actuator>
-    <general name="tyre_de" class="tyre" site="tyre_de" refsite="road_ref_de"/>
-    <general name="tyre_dd" class="tyre" site="tyre_dd" refsite="road_ref_dd"/>
-    <general name="tyre_te" class="tyre" site="tyre_te" refsite="road_ref_te"/>
-    <general name="tyre_td" class="tyre" site="tyre_td" refsite="road_ref_td"/>
+    <general name="tyre_de" class="tyre" site="tyre_de" refsite="road_ref_de" gainprm="175500" biasprm="4837.344827586206 -175500 -0"/>
+    <general name="tyre_dd" class="tyre" site="tyre_dd" refsite="road_ref_dd" gainprm="175500" biasprm="4837.344827586206 -175500 -0"/>
+    <general name="tyre_te" class="tyre" site="tyre_te" refsite="road_ref_te" gainprm="175500" biasprm="3064.6101724137934 -175500 -0"/>
+    <general name="tyre_td" class="tyre" site="tyre_td" refsite="road_ref_td" gainprm="175500" biasprm="3064.6101724137934 -175500 -0"/>
     <general name="strut_de" class="strut" joint="travel_de"/>
     <general name="strut_dd" class="strut" joint="travel_dd"/>
     <general name="strut_te" class="strut" joint="travel_te"/>
@@ -109,6 +112,6 @@
   </actuator>
 
   <keyframe>
-    <key name="equilibrium" qpos="0 0 0 0 0 0 0" qvel="0 0 0 0 0 0 0" ctrl="0 0 0 0 0 0 0 0"/>
+    <key name="equilibrium" qpos="0 0 0 0 0 0 0" qvel="0 0 0 0 0 0 0" ctrl="0 0 0 0 4444.944827586206 4444.944827586206 2716.3551724137933 2716.3551724137933"/>
   </keyframe>
 </mujoco>

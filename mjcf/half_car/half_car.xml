@@ -1,9 +1,12 @@
 <!--
   Thesis 4-DOF half car, pitch plane (Camino dos Santos 1998, ch. 4, eq. 4.13 / 4.10).
 
-  Placeholder values only: suspension_sim.model.build_spec() overwrites every
-  mass, inertia, stiffness, damping, gain, static force and axle offset from
-  suspension_sim.parameters ("thesis-half").  See README.md.
+  Nominal values of suspension_sim/parameters.py ("thesis-half"), written out so the
+  file opens on its own (python -m mujoco.viewer --mjcf=mjcf/half_car/scene.xml, then
+  load the "equilibrium" keyframe).  suspension_sim.model.build_spec() sets
+  every physical value from parameters.py again; tests/test_model.py proves
+  this file compiles to exactly that nominal model (every field, bit for bit),
+  so change a value in parameters.py and here together.  See README.md.
 
   Axes: x forward, y left, z up.  Joint zero is the static equilibrium.
   heave      : body centre-of-mass vertical displacement y_c (m)
@@ -50,17 +53,17 @@
     <body name="body" pos="0 0 0.55" childclass="half_car">
       <joint name="heave" type="slide" axis="0 0 1"/>
       <joint name="pitch" type="hinge" axis="0 1 0"/>
-      <inertial pos="0 0 0" mass="1" diaginertia="1 1 1"/>
-      <geom name="body" class="body_visual" type="box" size="1.6 0.4 0.1"/>
+      <inertial pos="0 0 0" mass="640" diaginertia="2300 2300 2300"/>
+      <geom name="body" class="body_visual" type="box" pos="-0.25 0 0" size="1.75 0.4 0.1"/>
       <body name="wheel_d" pos="1.1 0 0">
         <joint name="travel_d" class="travel"/>
-        <inertial pos="0 0 0" mass="1" diaginertia="1e-9 1e-9 1e-9"/>
+        <inertial pos="0 0 0" mass="28.58" diaginertia="1e-9 1e-9 1e-9"/>
         <geom name="wheel_d" class="wheel_visual"/>
         <site name="tyre_d"/>
       </body>
       <body name="wheel_t" pos="-1.6 0 0">
         <joint name="travel_t" class="travel"/>
-        <inertial pos="0 0 0" mass="1" diaginertia="1e-9 1e-9 1e-9"/>
+        <inertial pos="0 0 0" mass="28.58" diaginertia="1e-9 1e-9 1e-9"/>
         <geom name="wheel_t" class="wheel_visual"/>
         <site name="tyre_t"/>
       </body>
@@ -68,13 +71,13 @@
   </worldbody>
 
   <actuator>
-    <general name="tyre_d" class="tyre" site="tyre_d" refsite="road_ref_d"/>
-    <general name="tyre_t" class="tyre" site="tyre_t" refsite="road_ref_t"/>
+    <general name="tyre_d" class="tyre" site="tyre_d" refsite="road_ref_d" gainprm="155900" biasprm="4000.9031333333337 -155900 -0"/>
+    <general name="tyre_t" class="tyre" site="tyre_t" refsite="road_ref_t" gainprm="155900" biasprm="2838.236466666667 -155900 -0"/>
     <general name="strut_d" class="strut" joint="travel_d"/>
     <general name="strut_t" class="strut" joint="travel_t"/>
   </actuator>
 
   <keyframe>
-    <key name="equilibrium" qpos="0 0 0 0" qvel="0 0 0 0" ctrl="0 0 0 0"/>
+    <key name="equilibrium" qpos="0 0 0 0" qvel="0 0 0 0" ctrl="0 0 3720.5333333333338 2557.8666666666672"/>
   </keyframe>
 </mujoco>

@@ -1,9 +1,12 @@
 <!--
   Quanser active-suspension bench (Bocca et al., eqs. 38-40, Table 1).
 
-  Placeholder values only: suspension_sim.model.build_spec() overwrites every
-  mass, stiffness, damping, gain, static force and offset from
-  suspension_sim.parameters ("quanser-bench").  See README.md.
+  Nominal values of suspension_sim/parameters.py ("quanser-bench"), written out so the
+  file opens on its own (python -m mujoco.viewer --mjcf=mjcf/quanser_bench/scene.xml, then
+  load the "equilibrium" keyframe).  suspension_sim.model.build_spec() sets
+  every physical value from parameters.py again; tests/test_model.py proves
+  this file compiles to exactly that nominal model (every field, bit for bit),
+  so change a value in parameters.py and here together.  See README.md.
 
   Joint zero is the static equilibrium (keyframe "equilibrium").
   heave  : sprung-mass (1/4 body) displacement z_s from equilibrium (m)
@@ -53,10 +56,10 @@
     <site name="road_ref" class="quanser_bench" pos="0 0 0.2"/>
     <body name="sprung" pos="0 0 0.4" childclass="quanser_bench">
       <joint name="heave" type="slide" axis="0 0 1"/>
-      <inertial pos="0 0 0" mass="1" diaginertia="1 1 1"/>
+      <inertial pos="0 0 0" mass="1.455" diaginertia="1 1 1"/>
       <geom name="sprung" class="sprung_visual" type="box" size="0.1 0.08 0.02"/>
       <body name="unsprung" pos="0 0 -0.2">
-        <joint name="travel" class="travel"/>
+        <joint name="travel" class="travel" stiffness="900" springref="-0.015859500000000002" damping="7.5"/>
         <inertial pos="0 0 0" mass="1" diaginertia="1e-9 1e-9 1e-9"/>
         <geom name="unsprung" class="unsprung_visual" type="box" size="0.08 0.06 0.02"/>
         <geom name="spring" class="sprung_visual" type="capsule" fromto="0 0 0 0 0 0.2" size="0.008"/>
@@ -67,8 +70,8 @@
   </worldbody>
 
   <actuator>
-    <general name="tyre" class="tyre" site="tyre" refsite="road_ref"/>
-    <general name="road_damper" class="road_damper" site="tyre" refsite="road_ref"/>
+    <general name="tyre" class="tyre" site="tyre" refsite="road_ref" gainprm="2500" biasprm="24.083550000000002 -2500 -5"/>
+    <general name="road_damper" class="road_damper" site="tyre" refsite="road_ref" gainprm="5"/>
     <general name="strut" class="strut" joint="travel"/>
   </actuator>
 
