@@ -33,13 +33,14 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))   # run from a c
 import cvxpy as cp  # noqa: E402
 import numpy as np  # noqa: E402
 
+from suspension_sim import resources  # noqa: E402
 from suspension_sim.design import build_design  # noqa: E402
 from suspension_sim.spec import load_spec  # noqa: E402
 from suspension_sim.synthesis import h2, sof  # noqa: E402
 from suspension_sim.synthesis.lmi import Scaling  # noqa: E402
-from suspension_sim.verification import verify  # noqa: E402
+from suspension_sim.verification import verify_output_energy, verify_state_feedback  # noqa: E402
 
-CONTROLLERS = Path(__file__).resolve().parents[1] / "controllers"
+CONTROLLERS = resources.folder("controllers")
 
 #: Issue #2's table: the baseline measured there, and the target.
 ISSUE = {
@@ -108,14 +109,14 @@ def bench_h2(key: str, spec_name: str, repeat_base: int, repeat_ours: int, log) 
     t_ref, ref = Timing.of(h2.guaranteed_cost, problem, backend="cvxpy")
     log(f"  cvxpy path (scaled)         {_fmt(t_ref)}  status {ref.solver.status}, bound {ref.bound:.6g}"
         f"  (the readable reference; |bound - ours| / ours = {abs(ref.bound - result.bound) / result.bound:.1e})")
-    report = verify(problem, result)
-    log(f"  ours verified independently: {'passed' if report['passed'] else 'FAILED ' + str(report['failures'])}"
-        f" (worst true H2 norm {report['worst_true_norm']:.6g} <= bound {result.bound:.6g})")
+    report = verify_state_feedback(problem, result)
+    log(f"  ours verified independently: {'passed' if report.passed else 'FAILED ' + str(report.failures)}"
+        f" (worst true H2 norm {report.worst_true_norm:.6g} <= bound {result.bound:.6g})")
     b, o = _median(base), _median(ours)
     return dict(problem=key, spec=spec_name, unit="per solve",
                 baseline=dict(wall=b.wall, cpu=b.cpu, status=base_out[0], bound=base_out[1], runs=repeat_base),
                 ours=dict(wall=o.wall, cpu=o.cpu, status=result.solver.status, bound=result.bound,
-                          iterations=result.solver.iterations, runs=repeat_ours, verified=report["passed"]),
+                          iterations=result.solver.iterations, runs=repeat_ours, verified=report.passed),
                 cvxpy_scaled=dict(wall=t_ref.wall, cpu=t_ref.cpu, status=ref.solver.status, bound=ref.bound))
 
 
@@ -134,9 +135,10 @@ def bench_sof(subset: int, log) -> dict:
         f"({1e3 * t_ours.wall / d['solves']:.1f} ms/solve wall); search {d['search']}")
     log(f"    optimum beta {result.bound:.6g} at rho {d['rho']:.5g}, eta {d['eta']:.5g}; "
         f"final solve (cvxpy, literal LMIs) status {result.solver.status}")
-    report = sof.verify(problem, result, tuned)
-    log(f"    verified independently: {'passed' if report['passed'] else 'FAILED ' + str(report['failures'])}"
-        f" (true worst cost {report['worst_true_norm']:.4g} <= beta, peak |x1| {report['peaks'].get('x1', float('nan')):.4g})")
+    report = verify_output_energy(problem, result, tuned)
+    log(f"    verified independently: {'passed' if report.passed else 'FAILED ' + str(report.failures)}"
+        f" (true worst cost {report.worst_true_norm:.4g} <= beta, peak |x1| "
+        f"{report.evidence['peaks'].get('x1', float('nan')):.4g})")
 
     # Baseline on every k-th visited point: a fresh Theorem1 (compiles once), re-solved per point.
     picks = visited[:: max(1, len(visited) // subset)][:subset]
@@ -159,7 +161,7 @@ def bench_sof(subset: int, log) -> dict:
                               measured_solves=len(picks), extrapolated=True, statuses=dict(statuses),
                               status=_majority(statuses)),
                 ours=dict(wall=t_ours.wall, cpu=t_ours.cpu, status=result.solver.status, bound=result.bound,
-                          rho=d["rho"], eta=d["eta"], solves=n, search=d["search"], verified=report["passed"],
+                          rho=d["rho"], eta=d["eta"], solves=n, search=d["search"], verified=report.passed,
                           workers=sof.default_workers()),
                 agreement=worst)
 

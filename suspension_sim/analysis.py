@@ -20,6 +20,8 @@ import warnings
 import numpy as np
 import scipy.linalg as sla
 
+from .lti import StateSpace
+
 
 def spectral_abscissa(A: np.ndarray) -> float:
     """Largest real part of the eigenvalues of ``A``."""
@@ -30,85 +32,115 @@ def is_hurwitz(A: np.ndarray) -> bool:
     return spectral_abscissa(A) < 0
 
 
-def h2_norm(A: np.ndarray, B: np.ndarray, C: np.ndarray) -> float:
-    """``sqrt(Tr B' W B)`` with ``A'W + WA + C'C = 0``; inf if ``A`` is not Hurwitz."""
-    if not is_hurwitz(A):
+def h2_norm(G: StateSpace) -> float:
+    """``sqrt(Tr B' W B)`` with ``A'W + WA + C'C = 0``; inf if ``A`` is not Hurwitz or ``D != 0``."""
+    if not is_hurwitz(G.A) or np.any(G.D != 0):
         return float("inf")
-    W = sla.solve_continuous_lyapunov(A.T, -C.T @ C)
-    return float(np.sqrt(max(np.trace(B.T @ W @ B), 0.0)))
+    W = sla.solve_continuous_lyapunov(G.A.T, -G.C.T @ G.C)
+    return float(np.sqrt(max(np.trace(G.B.T @ W @ G.B), 0.0)))
 
 
-def h2_norm_control(A, B, C) -> float:
+def _control(G: StateSpace):
+    import control
+
+    return control.ss(G.A, G.B, G.C, G.D)
+
+
+def h2_norm_control(G: StateSpace) -> float:
     """The same norm by python-control (controllability-gramian route)."""
     import control
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        return float(control.system_norm(control.ss(A, B, C, 0), p=2, method="scipy"))
+        return float(control.system_norm(_control(G), p=2, method="scipy"))
 
 
-def hinf_norm_control(A, B, C, tol: float = 1e-8) -> float:
+def hinf_norm_control(G: StateSpace, tol: float = 1e-8) -> float:
     import control
 
-    if not is_hurwitz(A):
+    if not is_hurwitz(G.A):
         return float("inf")
     # python-control 0.10.2's scipy H-infinity path mis-shapes non-square
     # systems; zero-padding to square leaves the norm unchanged.
-    size = max(B.shape[1], C.shape[0])
-    B = np.hstack([B, np.zeros((B.shape[0], size - B.shape[1]))])
-    C = np.vstack([C, np.zeros((size - C.shape[0], C.shape[1]))])
+    size = max(G.B.shape[1], G.C.shape[0])
+    B = np.hstack([G.B, np.zeros((G.B.shape[0], size - G.B.shape[1]))])
+    C = np.vstack([G.C, np.zeros((size - G.C.shape[0], G.C.shape[1]))])
+    D = np.zeros((size, size))
+    D[:G.D.shape[0], :G.D.shape[1]] = G.D
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        return float(control.system_norm(control.ss(A, B, C, 0), p="inf", tol=tol, method="scipy"))
+        return float(control.system_norm(_control(StateSpace(G.A, B, C, D)), p="inf", tol=tol, method="scipy"))
 
 
-def _sigma_max(A, B, C, w: float) -> float:
-    n = A.shape[0]
-    G = C @ np.linalg.solve(1j * w * np.eye(n) - A, B)
-    return float(np.linalg.svd(G, compute_uv=False)[0])
+def _sigma_max(G: StateSpace, w: float, feedthrough: bool) -> float:
+    n = G.A.shape[0]
+    H = G.C @ np.linalg.solve(1j * w * np.eye(n) - G.A, G.B)
+    if feedthrough:
+        H = G.D + H
+    return float(np.linalg.svd(H, compute_uv=False)[0])
 
 
-def _has_axis_eigs(A, B, C, gamma: float) -> bool:
-    """Hamiltonian test: ``||G||_inf >= gamma`` iff H has imaginary-axis eigenvalues (D = 0)."""
-    H = np.block([[A, B @ B.T / gamma ** 2], [-C.T @ C, -A.T]])
+def _crosses(G: StateSpace, gamma: float, feedthrough: bool) -> bool:
+    """Hamiltonian test: for ``gamma > sigma_max(D)``, ``||G||_inf >= gamma`` iff
+    ``[[A + B R^-1 D'C, B R^-1 B'], [-C'(I + D R^-1 D')C, -(A + B R^-1 D'C)']]``
+    (``R = gamma^2 I - D'D``) has an eigenvalue on the imaginary axis; with
+    ``D = 0`` it is ``[[A, B B'/gamma^2], [-C'C, -A']]``."""
+    A, B, C, D = G.A, G.B, G.C, G.D
+    if feedthrough:
+        Ri = np.linalg.inv(gamma ** 2 * np.eye(D.shape[1]) - D.T @ D)
+        Ah = A + B @ Ri @ D.T @ C
+        H = np.block([[Ah, B @ Ri @ B.T], [-C.T @ (np.eye(D.shape[0]) + D @ Ri @ D.T) @ C, -Ah.T]])
+    else:
+        H = np.block([[A, B @ B.T / gamma ** 2], [-C.T @ C, -A.T]])
     eig = np.linalg.eigvals(H)
     scale = max(1.0, np.abs(eig).max())
     return bool(np.any(np.abs(eig.real) < 1e-9 * scale))
 
 
-def hinf_norm_bisection(A, B, C, rtol: float = 1e-7) -> float:
-    """H-infinity norm by bisection on the Hamiltonian test."""
-    if not is_hurwitz(A):
+def hinf_norm(G: StateSpace, rtol: float = 1e-7) -> float:
+    """H-infinity norm by bisection on the Hamiltonian test (an upper bound to ``rtol``); inf if unstable.
+
+    The bracket starts from the largest singular value on a log grid around
+    the poles (and at 0 and infinity), a lower bound.
+    """
+    if not is_hurwitz(G.A):
         return float("inf")
-    poles = np.abs(np.linalg.eigvals(A))
-    grid = np.concatenate([[0.0], np.logspace(np.log10(poles.min() / 100 + 1e-12), np.log10(poles.max() * 100), 400), poles])
-    low = max(_sigma_max(A, B, C, w) for w in grid)
+    feedthrough = bool(np.any(G.D != 0))
+    poles = np.abs(np.linalg.eigvals(G.A))
+    grid = np.concatenate([[0.0], np.logspace(np.log10(poles.min() / 100 + 1e-12), np.log10(poles.max() * 100), 400),
+                           poles])
+    low = max(_sigma_max(G, w, feedthrough) for w in grid)
+    if feedthrough:
+        low = max(low, float(np.linalg.svd(G.D, compute_uv=False)[0]))
     high = 2 * low + 1e-300
-    while _has_axis_eigs(A, B, C, high):
+    while _crosses(G, high, feedthrough):
         high *= 2
     while high - low > rtol * high:
         mid = 0.5 * (low + high)
-        if _has_axis_eigs(A, B, C, mid):
+        if _crosses(G, mid, feedthrough):
             low = mid
         else:
             high = mid
     return high
 
 
-def hinf_norm_sweep(A, B, C, points: int = 2000) -> float:
+def hinf_norm_sweep(G: StateSpace, points: int = 2000) -> float:
     """H-infinity norm by a log-frequency sweep refined around its peak (a lower bound)."""
     from scipy.optimize import minimize_scalar
 
-    if not is_hurwitz(A):
+    if not is_hurwitz(G.A):
         return float("inf")
-    poles = np.abs(np.linalg.eigvals(A))
+    feedthrough = bool(np.any(G.D != 0))
+    poles = np.abs(np.linalg.eigvals(G.A))
     lo, hi = np.log10(max(poles.min(), 1e-9) / 100), np.log10(poles.max() * 100)
     logw = np.linspace(lo, hi, points)
-    vals = [_sigma_max(A, B, C, 10 ** x) for x in logw]
-    best = max(_sigma_max(A, B, C, 0.0), max(vals))
+    vals = [_sigma_max(G, 10 ** x, feedthrough) for x in logw]
+    best = max(_sigma_max(G, 0.0, feedthrough), max(vals))
+    if feedthrough:
+        best = max(best, float(np.linalg.svd(G.D, compute_uv=False)[0]))
     i = int(np.argmax(vals))
     step = logw[1] - logw[0]
-    res = minimize_scalar(lambda x: -_sigma_max(A, B, C, 10 ** x), bounds=(logw[i] - step, logw[i] + step),
+    res = minimize_scalar(lambda x: -_sigma_max(G, 10 ** x, feedthrough), bounds=(logw[i] - step, logw[i] + step),
                           method="bounded", options={"xatol": 1e-10})
     return max(best, -res.fun)
 

@@ -9,13 +9,15 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import asdict, dataclass, field, fields
+from copy import deepcopy
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from .errors import SuspensionSimError
+from .verification import Verification
 
 FORMAT = "suspension_sim.artifact"
 FORMAT_VERSION = 1
@@ -45,7 +47,7 @@ class Artifact:
     nominal_norm: float | None
     stable: bool
     solver: dict
-    verification: dict
+    verification: Verification
     details: dict = field(default_factory=dict)
     spec: dict = field(default_factory=dict)
     version: str = ""
@@ -60,7 +62,8 @@ class Artifact:
 
     def to_json(self) -> dict:
         body = {"format": FORMAT, "format_version": FORMAT_VERSION}
-        body.update(asdict(self))
+        body.update({f.name: getattr(self, f.name) for f in fields(self)})
+        body = {k: (v.to_json() if isinstance(v, Verification) else deepcopy(v)) for k, v in body.items()}
         return _finite(body)
 
     def save(self, path: str | Path) -> None:
@@ -97,6 +100,7 @@ def from_json(data: Any, file: str | None = None) -> Artifact:
     for key in ("states", "actuators", "measured"):
         if body.get(key) is not None:
             body[key] = tuple(body[key])
+    body["verification"] = Verification.from_json(body["verification"])
     return Artifact(**body)
 
 

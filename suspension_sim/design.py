@@ -14,9 +14,9 @@ from .artifact import Artifact
 from .errors import InfeasibleDesign, SuspensionSimError
 from .plants import get_model, nominal_values
 from .spec import DesignSpec
-from .synthesis import DesignProblem, LinearSystem, sof, synthesize
+from .synthesis import DesignProblem, GeneralizedPlant, SynthesisResult, synthesize, verify
 from .uncertainty import Polytope, polytope
-from .verification import verify
+from .verification import Verification
 
 
 @dataclass(frozen=True)
@@ -40,11 +40,11 @@ def build_design(spec: DesignSpec) -> Design:
     B1_fixed, E = _disturbance(spec, nominal_plant, model)
     C1 = _measured(spec, model)
 
-    def system(point: Mapping[str, float]) -> LinearSystem:
+    def system(point: Mapping[str, float]) -> GeneralizedPlant:
         plant = model.build(point, spec.passive)
         C, D, _ = _performance(spec, model, point)
         B1 = _disturbance(spec, plant, model)[0] if spec.uncertain_disturbance else B1_fixed
-        return LinearSystem(plant.A, B1, plant.B2, C, D, C1)
+        return GeneralizedPlant(plant.A, B1, plant.B2, C, D, C1)
 
     problem = DesignProblem(
         name=spec.name,
@@ -85,40 +85,34 @@ def _measured(spec: DesignSpec, model):
 
 def run_design(spec: DesignSpec) -> Artifact:
     """Synthesize and verify ``spec``; an infeasible or unverified design raises."""
-    if spec.method == "youla":                  # dynamic output feedback, its own verification
-        from .synthesis import youla
-        return youla.run_design(spec)
     design = build_design(spec)
-    result = synthesize(design.problem, spec.method, gamma=spec.gamma, sof_spec=spec.sof)
-    if spec.method == "sof-guaranteed-cost":
-        report = sof.verify(design.problem, result, spec.sof)
-    else:
-        report = verify(design.problem, result)
-    artifact = make_artifact(design, result, report)
-    if not report["passed"]:
-        raise InfeasibleDesign(f"design {spec.name!r} failed verification: {report['failures'][0]}",
+    result = synthesize(design.problem, spec)
+    verification = verify(design.problem, spec, result)
+    artifact = make_artifact(design, result, verification)
+    if not verification.passed:
+        raise InfeasibleDesign(f"design {spec.name!r} failed verification: {verification.failures[0]}",
                                file=spec.file)
     return artifact
 
 
-def make_artifact(design: Design, result, report: dict) -> Artifact:
+def make_artifact(design: Design, result: SynthesisResult, verification: Verification) -> Artifact:
     spec = design.spec
     model = get_model(spec.model)
     kind = result.norm if result.norm in ("h2", "hinf") else "cost"
-    vertex_norms = [v.get(kind) for v in report["vertex"]]
+    vertex_norms, nominal_norm = verification.norms(kind)
+    poly = design.polytope
     return Artifact(
         name=spec.name, method=spec.method, plant=spec.model, passive=spec.passive,
-        parameters=dict(design.polytope.nominal), uncertainty=design.polytope.to_json(),
-        disturbance=spec.disturbance, weights=dict(spec.weights),
+        parameters=dict(poly.nominal), uncertainty=poly.to_json(),
+        disturbance=spec.disturbance, weights=dict(spec.weights if result.weights is None else result.weights),
         states=model.states, actuators=model.actuators,
         measured=spec.sof.measured if spec.sof else None,
         change_of_variables=None if design.road_offset is None else design.road_offset.tolist(),
         K=np.asarray(result.K).tolist(), bound=float(result.bound), norm=result.norm,
         guaranteed_over_polytope=result.over_polytope, extra_bounds=dict(result.extra_bounds),
-        vertices=[{k: p[k] for k in design.polytope.names} for p in design.polytope.vertices()] if design.polytope.bounds else [{}],
-        vertex_norms=vertex_norms, nominal_norm=report["nominal"].get(kind),
-        stable=bool(report["stable_everywhere"]),
-        solver={"name": result.solver.name, "status": result.solver.status,
-                "seconds": result.solver.seconds, "iterations": result.solver.iterations},
-        verification=report, details=dict(result.details), spec=dict(spec.source), version=__version__,
+        vertices=[{k: p[k] for k in poly.names} for p in poly.vertices()] if poly.bounds else [{}],
+        vertex_norms=vertex_norms, nominal_norm=nominal_norm,
+        stable=bool(verification.stable_everywhere),
+        solver=result.solver.to_json(),
+        verification=verification, details=dict(result.details), spec=dict(spec.source), version=__version__,
     )

@@ -10,49 +10,18 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
-import math
-from dataclasses import dataclass
 from typing import Callable, Iterable
 
 import numpy as np
 
-from . import analysis, resources
+from . import analysis
+from .comparison import CONTROLLERS, Row, compare, truncated
 from .design import build_design, run_design
 from .errors import InfeasibleDesign
-from .published import PAPER, THESIS, VERTEX_ORDER
+from .published import THESIS, VERTEX_ORDER
+from .sof_reproduce import paper_rows
 from .spec import load_spec
 from .verification import norms_of
-
-CONTROLLERS = resources.folder("controllers")
-
-
-@dataclass(frozen=True)
-class Row:
-    item: str
-    published: float | str
-    ours: float | str
-    rel_error: float | None
-    verdict: str          # "reproduces", "does not reproduce"
-    note: str = ""
-
-    def to_json(self) -> dict:
-        return dataclasses.asdict(self)
-
-
-def _rel(ours, published) -> float | None:
-    if isinstance(ours, str) or isinstance(published, str) or published == 0:
-        return None
-    return abs(ours - published) / abs(published)
-
-
-def truncated(value: float, digits: int) -> float:
-    """``value`` cut (not rounded) to ``digits`` decimals, as the thesis's tables print."""
-    f = 10 ** digits
-    return math.floor(value * f + 1e-9) / f
-
-
-def compare(item, published, ours, ok: bool, note="") -> Row:
-    return Row(item, published, ours, _rel(ours, published), "reproduces" if ok else "does not reproduce", note)
 
 
 def _spec(name: str, **changes):
@@ -222,7 +191,6 @@ def reproduce(which: str = "all", progress=print) -> dict[str, list[Row]]:
         for name, fn in SECTIONS.items():
             out[name] = fn(progress)
     if which in ("paper", "all"):
-        from .sof_reproduce import paper_rows
         out["paper"] = paper_rows(progress)
     return out
 

@@ -20,6 +20,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
+import numpy as np
+
 from .config import Table, load_toml
 from .errors import SuspensionSimError
 from .parameters import resolve
@@ -44,6 +46,90 @@ class SofSpec:
 
 
 @dataclass(frozen=True)
+class YoulaOptions:
+    """The ``[design.youla]`` table.
+
+    Attributes
+    ----------
+    a, N : float, int
+        Ritz basis ``Q_i = (a/(s+a))^i``, ``i = 1..N`` (3.145); thesis a = 15, N = 5.
+    W1, W2, W3 : float
+        Static weights on ``r - y_c`` (m/m), ``y_c - y_s`` (m/m), ``u`` (1/N).
+    tracking_limit : float or None
+        m per m of road step: ``y_c - r <= limit`` at all times (overshoot)
+        and ``|y_c - r| <= limit`` from ``settle_time`` on.
+    settle_time : float
+        s, < ``horizon``.
+    force_limit : float or None
+        N per m of road step: ``|u(t)| <= limit``.
+    horizon : float
+        s, the step-response window the constraints are imposed on.
+    time_points, freq_points : int
+        Constraint time grid (uniform on [0, horizon]) and objective
+        frequency grid (logarithmic on ``freq_range``, rad/s).
+    nominal : str
+        ``"poles"`` (thesis §5.5 eigenvalues) or ``"lqr"`` (thesis LQR gain).
+    observer : str
+        ``"known-input"`` or ``"output-only"`` (see the module notes).
+    dc_tracking : bool
+        Require ``y_c / r = 1`` at zero frequency (no steady-state tracking
+        error; an affine equality in the ``X_i``).  Without it the H-infinity
+        objective, whose peak is elsewhere, leaves a static error.
+    """
+
+    a: float = 15.0
+    N: int = 5
+    W1: float = 1.0
+    W2: float = 1.0
+    W3: float = 8e-6
+    tracking_limit: float | None = None
+    settle_time: float = 1.0
+    force_limit: float | None = None
+    horizon: float = 3.0
+    time_points: int = 1501
+    freq_points: int = 400
+    freq_range: tuple[float, float] = (0.1, 1e4)
+    nominal: str = "poles"
+    observer: str = "known-input"
+    dc_tracking: bool = True
+    lqr_weights: dict = field(default_factory=lambda: {"alpha": 10.0, "beta": 1.0, "rho": 8e-10})
+
+
+def check_options(o: YoulaOptions, design: str = "design") -> None:
+    """One-line errors for a non-proper basis or inconsistent units."""
+    def bad(key, msg):
+        return SuspensionSimError(f"design {design!r}: {msg}", key=f"design.youla.{key}")
+    if not (np.isfinite(o.a) and o.a > 0):
+        raise bad("a", f"Ritz basis (a/(s+a))^i needs a > 0 to be stable and proper, got {o.a:g}")
+    if int(o.N) != o.N or o.N < 1:
+        raise bad("N", f"Ritz basis needs N >= 1 elements, got {o.N}")
+    for k in ("W1", "W2", "W3"):
+        if getattr(o, k) < 0:
+            raise bad(f"weights.{k}", f"must be >= 0, got {getattr(o, k):g}")
+    if o.W1 == 0 and o.W2 == 0 and o.W3 == 0:
+        raise bad("weights", "all weights are zero")
+    if not o.horizon > 0:
+        raise bad("horizon", f"step horizon must be > 0 s, got {o.horizon:g}")
+    if not 0 <= o.settle_time < o.horizon:
+        raise bad("settle_time", f"must lie in [0, horizon = {o.horizon:g} s), got {o.settle_time:g} s")
+    if o.tracking_limit is not None and not o.tracking_limit > 0:
+        raise bad("tracking_limit", f"must be > 0 (m per m of step), got {o.tracking_limit:g}")
+    if o.force_limit is not None and not o.force_limit > 0:
+        raise bad("force_limit", f"must be > 0 (N per m of step), got {o.force_limit:g}")
+    if o.time_points < 10:
+        raise bad("time_points", f"need >= 10, got {o.time_points}")
+    if o.freq_points < 20:
+        raise bad("freq_points", f"need >= 20, got {o.freq_points}")
+    lo, hi = o.freq_range
+    if not 0 < lo < hi:
+        raise bad("freq_range", f"need 0 < low < high (rad/s), got [{lo:g}, {hi:g}]")
+    if o.nominal not in ("poles", "lqr"):
+        raise bad("nominal", f"must be \"poles\" or \"lqr\", got {o.nominal!r}")
+    if o.observer not in ("known-input", "output-only"):
+        raise bad("observer", f"must be \"known-input\" or \"output-only\", got {o.observer!r}")
+
+
+@dataclass(frozen=True)
 class DesignSpec:
     name: str
     model: str
@@ -61,7 +147,7 @@ class DesignSpec:
     sof: SofSpec | None
     source: Mapping[str, Any]
     file: str | None = None
-    youla: Any = None          # synthesis.youla.YoulaOptions for method = "youla"
+    youla: YoulaOptions | None = None     # method = "youla" only
 
 
 def load_spec(path: str | Path) -> DesignSpec:
@@ -91,8 +177,11 @@ def parse_spec(data: Mapping[str, Any], name: str = "design", file: str | None =
 
     design = top.table("design")
     method = design.get("method", str, choices=METHODS)
-    default_dist = "road" if model.step == () else "step"
+    default_dist = "road" if model.step == () or method == "youla" else "step"
     disturbance = design.get("disturbance", str, default_dist, choices=("step", "road"))
+    if method == "youla" and disturbance != "road":
+        raise design.error("disturbance", "a youla design's exogenous input is the road height (thesis §5.5): "
+                                          "use \"road\"")
     step = design.get("step", list, None)
     if step is not None:
         step = tuple(_numbers(design, "step", step, len(model.disturbances)))
@@ -183,8 +272,6 @@ def _tunable(design: Table, key: str) -> float | None:
 
 def _parse_youla(design: Table, name: str):
     """``[design.youla]`` (thesis §5.5): Ritz basis, weights, step constraints, grids."""
-    from .synthesis.youla import YoulaOptions, check_options
-
     tab = design.table("youla")
     d = YoulaOptions()
     wt = tab.table("weights")

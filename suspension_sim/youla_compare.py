@@ -21,11 +21,12 @@ from pathlib import Path
 
 import numpy as np
 
-from . import resources
+from . import analysis, resources
 from .artifact import load_artifact
 from .errors import InfeasibleDesign
+from .lti import StateSpace
 from .plants import build_plant
-from .spec import load_spec
+from .spec import YoulaOptions, load_spec
 from .synthesis import youla
 
 CONTROLLERS = resources.folder("controllers")
@@ -34,7 +35,7 @@ LQR = CONTROLLERS / "thesis_quarter_lqr.json"
 SPEC = CONTROLLERS / "thesis_quarter_youla.toml"
 
 
-def designs(youla_path: Path = YOULA, lqr_path: Path = LQR) -> dict[str, youla.SS]:
+def designs(youla_path: Path = YOULA, lqr_path: Path = LQR) -> dict[str, StateSpace]:
     """Closed loops from ``r`` to ``o = (y_s, y_c, u)``, by design name."""
     art = load_artifact(youla_path)
     o = youla.options_from_spec(load_spec(SPEC))
@@ -49,21 +50,21 @@ def designs(youla_path: Path = YOULA, lqr_path: Path = LQR) -> dict[str, youla.S
     E = np.array(lqr.change_of_variables, float)
     A = plant.A + plant.B2 @ Kx
     B = plant.B1 - plant.B2 @ Kx @ E
-    out_l = youla.SS(A, B, sf.Co + sf.Dou @ Kx, -sf.Dou @ Kx @ E)
+    out_l = StateSpace(A, B, sf.Co + sf.Dou @ Kx, -sf.Dou @ Kx @ E)
 
     pp = build_plant("thesis-quarter", passive=True)
-    out_p = youla.SS(pp.A, pp.B1, sf.Co, np.zeros((3, 1)))
+    out_p = StateSpace(pp.A, pp.B1, sf.Co, np.zeros((3, 1)))
     return {"Youla": out_y, "LQR": out_l, "passive": out_p}, sf
 
 
-def z_of(out: youla.SS, sf) -> youla.SS:
-    return youla.SS(out.A, out.B, sf.Zo @ out.C, sf.Zo @ out.D + sf.Zr)
+def z_of(out: StateSpace, sf) -> StateSpace:
+    return StateSpace(out.A, out.B, sf.Zo @ out.C, sf.Zo @ out.D + sf.Zr)
 
 
-def force_rate(out: youla.SS) -> youla.SS:
+def force_rate(out: StateSpace) -> StateSpace:
     """``du/dt`` for ``t > 0`` (the impulse of a feedthrough jump at ``t = 0`` left out)."""
     Cu = out.C[2:3]
-    return youla.SS(out.A, out.B, Cu @ out.A, Cu @ out.B)
+    return StateSpace(out.A, out.B, Cu @ out.A, Cu @ out.B)
 
 
 def figure_data(horizon: float = 3.0, points: int = 3001, f_range=(0.05, 100.0), n_freq: int = 800) -> dict:
@@ -79,7 +80,7 @@ def figure_data(horizon: float = 3.0, points: int = 3001, f_range=(0.05, 100.0),
             "freq_y_s": np.abs(H[:, 0]), "freq_y_c": np.abs(H[:, 1]),
             "step_y_s": s[:, 0], "step_y_c": s[:, 1], "step_workspace": s[:, 1] - s[:, 0],
             "step_force": s[:, 2], "step_force_rate": force_rate(out).step(t)[:, 0, 0],
-            "hinf": youla.hinf_norm(z_of(out, sf)),
+            "hinf": analysis.hinf_norm(z_of(out, sf), rtol=1e-8),
         }
     return data
 
@@ -90,11 +91,11 @@ def cost_vs_N(Ns=range(1, 6), constrained: bool = True) -> list[tuple[int, float
     plant = build_plant("thesis-quarter")
     rows = []
     for N in Ns:
-        opts = youla.YoulaOptions(**{**o.__dict__, "N": N,
+        opts = YoulaOptions(**{**o.__dict__, "N": N,
                                      **({} if constrained else {"tracking_limit": None, "force_limit": None})})
         try:
             r = youla.synthesize(plant, opts, f"youla N={N}")
-            rows.append((N, r.gridded_bound, r.report["hinf_true"]))
+            rows.append((N, r.gridded_bound, youla.verify(r).worst_true_norm))
         except InfeasibleDesign:
             rows.append((N, float("inf"), float("inf")))
     return rows

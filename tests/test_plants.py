@@ -141,7 +141,7 @@ def test_step_change_of_variables_reproduces_5_15():
     np.testing.assert_allclose(x0[:4], [-1, -1.5, -1.2037, -0.1852], atol=5e-5)
 
 
-def test_to_statespace_names_inputs():
-    ss = build_plant("thesis-quarter").to_statespace()
-    assert ss.ninputs == 2 and ss.nstates == 4
+def test_nominal_quarter_car_values():
+    p = build_plant("thesis-quarter")
+    assert p.B1.shape == (4, 1) and p.B2.shape == (4, 1) and p.n_states == 4
     assert nominal_values("thesis-quarter")["M_c"] == 288.90

@@ -5,12 +5,13 @@ import control
 import numpy as np
 import pytest
 
-from suspension_sim import analysis
+from suspension_sim import analysis, resources
 from suspension_sim.design import build_design, run_design
 from suspension_sim.errors import InfeasibleDesign
-from suspension_sim.reproduce import CONTROLLERS
 from suspension_sim.spec import load_spec
 from suspension_sim.synthesis import synthesize
+
+CONTROLLERS = resources.folder("controllers")
 
 
 def spec(name, **changes):
@@ -23,48 +24,51 @@ def quarter_nominal():
     return build_design(spec("thesis_quarter_lqr")).problem
 
 
+def method(name, base="thesis_quarter_lqr", **changes):
+    """The spec ``base`` with ``design.method = name`` (the registry dispatches on it)."""
+    return spec(base, method=name, **changes)
+
+
 def test_lqr_matches_python_control(quarter_nominal):
     n = quarter_nominal.nominal
-    K = synthesize(quarter_nominal, "lqr").K
+    K = synthesize(quarter_nominal, method("lqr")).K
     K_ctl, _, _ = control.lqr(n.A, n.B2, n.C.T @ n.C, n.D.T @ n.D, n.C.T @ n.D)
     np.testing.assert_allclose(K, -K_ctl, rtol=1e-8)
 
 
 def test_riccati_equals_lmi_on_nominal_h2(quarter_nominal):
-    riccati = synthesize(quarter_nominal, "lqr")
-    lmi = synthesize(quarter_nominal, "h2")          # Thm 3.5.1
+    riccati = synthesize(quarter_nominal, method("lqr"))
+    lmi = synthesize(quarter_nominal, method("h2"))          # Thm 3.5.1
     assert lmi.bound == pytest.approx(riccati.bound, rel=1e-6)
     # The cost is flat (quadratic) at the optimum, so a solver gap of 1e-7 fixes the
     # gain only to ~sqrt(1e-7); its true closed-loop norm is what must match tightly.
-    A, B, C = quarter_nominal.nominal.closed_loop(lmi.K)
-    assert analysis.h2_norm(A, B, C) == pytest.approx(riccati.bound, rel=1e-6)
+    assert analysis.h2_norm(quarter_nominal.nominal.closed_loop(lmi.K)) == pytest.approx(riccati.bound, rel=1e-6)
     assert np.abs(lmi.K - riccati.K).max() <= 1e-3 * np.abs(riccati.K).max()
 
 
 def test_hinf_lmi_equals_riccati_infimum():
     problem = build_design(spec("thesis_quarter_hinfgc_20", uncertainty={})).problem
     n = problem.nominal
-    lmi = synthesize(problem, "hinf")                # Thm 3.6.2
+    lmi = synthesize(problem, method("hinf"))                # Thm 3.6.2
     riccati = analysis.hinf_state_feedback_infimum(n.A, n.B1, n.B2, n.C, n.D, rtol=1e-8)
     assert lmi.bound == pytest.approx(riccati, rel=1e-5)
-    A, B, C = n.closed_loop(lmi.K)
-    assert analysis.hinf_norm_bisection(A, B, C) <= lmi.bound * (1 + 1e-6)
+    assert analysis.hinf_norm(n.closed_loop(lmi.K)) <= lmi.bound * (1 + 1e-6)
 
 
 @pytest.mark.parametrize("name", ["thesis_quarter_h2gc_20", "thesis_quarter_hinfgc_20"])
 def test_guaranteed_cost_bounds_every_vertex_and_sample(name):
     art = run_design(spec(name))
     v = art.verification
-    assert v["passed"] and v["stable_everywhere"]
+    assert v.passed and v.stable_everywhere
     kind = art.norm
-    assert max(x[kind] for x in v["vertex"]) <= art.bound * (1 + 1e-6)
-    assert v["samples_max_h2"] < float("inf")
+    assert max(x[kind] for x in v.vertex) <= art.bound * (1 + 1e-6)
+    assert v.evidence["samples_max_h2"] < float("inf")
 
 
 def test_mixed_meets_both_bounds():
     art = run_design(spec("thesis_quarter_mixed_20", gamma=10.0))
-    worst_hinf = max(x["hinf"] for x in art.verification["vertex"])
-    worst_h2 = max(x["h2"] for x in art.verification["vertex"])
+    worst_hinf = max(x["hinf"] for x in art.verification.vertex)
+    worst_h2 = max(x["h2"] for x in art.verification.vertex)
     assert worst_hinf <= 10.0 * (1 + 1e-6)
     assert worst_h2 <= art.bound * (1 + 1e-6)
 
@@ -78,7 +82,7 @@ def test_mixed_below_guaranteed_hinf_is_infeasible():
 def test_full_car_solves_optimal_after_scaling():
     art = run_design(spec("thesis_full_h2gc_50"))
     assert art.solver["status"] == "optimal"
-    assert art.verification["passed"]
+    assert art.verification.passed
 
 
 def test_failed_actuator_without_coupling_is_infeasible():
@@ -132,7 +136,7 @@ def test_direct_h2_guaranteed_cost_matches_cvxpy(name):
     assert direct.details["backend"] == "direct" and direct.solver.status == "optimal"
     assert direct.bound == pytest.approx(literal.bound, rel=1e-6)
     # The optimum is flat in K; the true worst-case norms of the two gains agree tightly.
-    worst = [max(analysis.h2_norm(*v.closed_loop(r.K)) for v in problem.vertices) for r in (direct, literal)]
+    worst = [max(analysis.h2_norm(v.closed_loop(r.K)) for v in problem.vertices) for r in (direct, literal)]
     assert worst[0] == pytest.approx(worst[1], rel=1e-5)
     assert worst[0] <= direct.bound
 
@@ -176,10 +180,18 @@ def test_tuned_sof_reaches_the_de_optimum_and_verifies():
     s = spec("paper_bench_sof")
     art = run_design(dataclasses.replace(s, sof=dataclasses.replace(s.sof, rho=None, eta=None)))
     d = art.details
-    assert art.verification["passed"] and art.solver["status"] == "optimal"
+    assert art.verification.passed and art.solver["status"] == "optimal"
     assert d["solves"] == 1010
     assert art.bound == pytest.approx(1.6123e-4, rel=1e-4)
     assert d["rho"] == pytest.approx(5.885e-4, rel=1e-2) and d["eta"] == pytest.approx(3.782e-3, rel=1e-2)
     # The search ran on the direct path; the design is the literal cvxpy solve at the point found.
     assert d["search"]["beta"] == pytest.approx(art.bound, rel=1e-6)
     assert d["search"]["direct"] >= 1000 and d["search"]["cvxpy"] <= 5
+
+
+def test_every_spec_method_is_registered_once():
+    from suspension_sim.spec import METHODS as SPEC_METHODS
+    from suspension_sim.synthesis import METHODS
+
+    assert tuple(METHODS) == SPEC_METHODS
+    assert all(m.name == name for name, m in METHODS.items())

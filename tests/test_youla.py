@@ -97,7 +97,7 @@ def test_non_proper_basis_is_a_one_line_error(a, N, what):
 def test_artifact_round_trips_and_matches_its_spec(art):
     assert from_json(art.to_json()) == art
     assert art.spec == load_toml(SPEC)
-    assert art.method == "youla" and art.norm == "hinf" and art.verification["passed"]
+    assert art.method == "youla" and art.norm == "hinf" and art.verification.passed
     assert art.details["ritz"]["a"] == 15.0 and art.details["ritz"]["N"] == 5
 
 
@@ -113,7 +113,7 @@ def test_true_hinf_norm_is_at_least_the_gridded_bound_and_close(art):
     true = sweep_norm(z)
     assert true >= art.bound * (1 - 1e-6)                    # the grid can only miss peaks
     assert true <= art.bound * (1 + GRID_TOLERANCE)
-    assert abs(true - art.verification["hinf_true"]) <= 1e-6 * true   # Hamiltonian bisection agrees
+    assert abs(true - art.verification.evidence["hinf_true"]) <= 1e-6 * true   # Hamiltonian bisection agrees
 
 
 def test_step_constraints_hold_on_a_finer_grid(art):

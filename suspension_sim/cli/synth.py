@@ -37,7 +37,7 @@ def summary(a) -> str:
     kind = {"h2": "H2", "hinf": "H-infinity", "sof-cost": "output-energy cost"}[a.norm]
     where = "on the polytope" if a.guaranteed_over_polytope else "at nominal"
     lines = [f"method      {a.method} ({a.plant})"]
-    if a.method == "youla":   # a frequency-gridded optimum: the true norm is checked below, not guaranteed
+    if "bound_is" in a.details:   # a frequency-gridded optimum: the true norm is checked below, not guaranteed
         lines.append(f"cost        {a.bound:.6g} ({kind} on the solver's frequency grid)")
     else:
         lines.append(f"bound       {a.bound:.6g} ({kind}, guaranteed {where})")
@@ -54,11 +54,12 @@ def summary(a) -> str:
         label = ", ".join(f"{k}={val:.4g}" for k, val in p.items()) or "nominal"
         lines.append(f"vertex {i + 1:2d}   {n:.6g}   ({label})" if isinstance(n, float) else f"vertex {i + 1:2d}   {n}")
     lines.append(f"nominal     {a.nominal_norm:.6g}" if isinstance(a.nominal_norm, float) else f"nominal     {a.nominal_norm}")
-    lines.append(f"verified    {'yes' if v['passed'] else 'NO'}: stable everywhere checked: {v['stable_everywhere']}, "
-                 f"worst Re(eig) {_num(v['worst_spectral_abscissa'], '.4g')}, bound margin {v['bound_margin']}, "
-                 f"min LMI residual {_num(v['min_lmi_residual'], '.3g')}")
-    if "hinf_true" in v:
-        lines.append(f"            true H-infinity {_num(v['hinf_true'], '.6g')} (gridded {_num(v['hinf_gridded'], '.6g')})")
+    lines.append(f"verified    {'yes' if v.passed else 'NO'}: stable everywhere checked: {v.stable_everywhere}, "
+                 f"worst Re(eig) {_num(v.worst_spectral_abscissa, '.4g')}, bound margin {v.bound_margin}, "
+                 f"min LMI residual {_num(v.min_lmi_residual, '.3g')}")
+    if "hinf_gridded" in v.evidence:
+        lines.append(f"            true H-infinity {_num(v.worst_true_norm, '.6g')} "
+                     f"(gridded {_num(v.evidence['hinf_gridded'], '.6g')})")
     return "\n".join(lines)
 
 

@@ -13,13 +13,13 @@ from ..errors import SuspensionSimError
 from ..parameters import resolve
 from . import quanser_bench, thesis_full, thesis_half, thesis_quarter
 from .base import Plant
-from .model import PlantModel
+from .family import PlantFamily
 
-MODELS: dict[str, PlantModel] = {m.MODEL.name: m.MODEL for m in
+MODELS: dict[str, PlantFamily] = {m.MODEL.name: m.MODEL for m in
                                   (thesis_quarter, thesis_half, thesis_full, quanser_bench)}
 
 
-def get_model(name: str) -> PlantModel:
+def get_model(name: str) -> PlantFamily:
     try:
         return MODELS[name]
     except KeyError:
@@ -38,4 +38,4 @@ def build_plant(name: str, overrides: Mapping[str, float] | None = None, passive
     return model.build(nominal_values(name, overrides), passive)
 
 
-__all__ = ["Plant", "PlantModel", "MODELS", "get_model", "nominal_values", "build_plant"]
+__all__ = ["Plant", "PlantFamily", "MODELS", "get_model", "nominal_values", "build_plant"]

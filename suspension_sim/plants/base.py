@@ -46,18 +46,3 @@ class Plant:
     @property
     def n_states(self) -> int:
         return self.A.shape[0]
-
-    def to_statespace(self, C: np.ndarray | None = None, D: np.ndarray | None = None):
-        """This plant as a ``control.StateSpace`` with inputs ``[w; u]``.
-
-        With no ``C``, the outputs are the states.  ``D`` maps ``[w; u]``.
-        """
-        import control
-
-        n = self.n_states
-        B = np.hstack([self.B1, self.B2])
-        C = np.eye(n) if C is None else np.atleast_2d(C)
-        D = np.zeros((C.shape[0], B.shape[1])) if D is None else np.atleast_2d(D)
-        return control.ss(self.A, B, C, D,
-                          inputs=[*self.disturbances, *self.actuators],
-                          states=list(self.states))

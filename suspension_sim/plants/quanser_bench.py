@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from .base import Plant
-from .model import PlantModel, weighted_output
+from .family import PlantFamily, weighted_output
 from .multibody import scale_actuators
 
 STATES = ("x1", "x2", "x3", "x4")
@@ -53,6 +53,6 @@ def performance(values, weights):
     ], len(ACTUATORS), weights["rho"])
 
 
-MODEL = PlantModel("quanser-bench", STATES, DISTURBANCES, ACTUATORS,
+MODEL = PlantFamily("quanser-bench", STATES, DISTURBANCES, ACTUATORS,
                    weights={"alpha": 1.0, "beta": 1.0, "rho": 1e-6}, step=(),
                    build=build, performance=performance)

@@ -28,7 +28,7 @@ from __future__ import annotations
 import numpy as np
 
 from .base import Plant
-from .model import PlantModel, weighted_output
+from .family import PlantFamily, weighted_output
 from .multibody import Corner, assemble, scale_actuators
 
 STATES = ("y_de", "y_dd", "y_te", "y_td", "y_c", "theta", "psi",
@@ -76,6 +76,6 @@ def performance(values, weights):
     return weighted_output(rows, len(ACTUATORS), weights["rho"])
 
 
-MODEL = PlantModel("thesis-full", STATES, DISTURBANCES, ACTUATORS,
+MODEL = PlantFamily("thesis-full", STATES, DISTURBANCES, ACTUATORS,
                    weights={"alpha": 10.0, "beta": 1.0, "gamma": 10.0, "delta": 10.0, "rho": 8e-10},
                    step=(1.0, 1.0, 1.0, 1.0), build=build, performance=performance)

@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from .base import Plant
-from .model import PlantModel, weighted_output
+from .family import PlantFamily, weighted_output
 from .multibody import Corner, assemble, scale_actuators
 
 STATES = ("y_sd", "y_st", "y_c", "psi", "dy_sd", "dy_st", "dy_c", "dpsi")
@@ -60,6 +60,6 @@ def performance(values, weights):
     ], len(ACTUATORS), weights["rho"])
 
 
-MODEL = PlantModel("thesis-half", STATES, DISTURBANCES, ACTUATORS,
+MODEL = PlantFamily("thesis-half", STATES, DISTURBANCES, ACTUATORS,
                    weights={"alpha": 10.0, "beta": 1.0, "delta": 1.0, "rho": 8e-10}, step=(1.0, 1.5),
                    build=build, performance=performance)

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from .base import Plant
-from .model import PlantModel, weighted_output
+from .family import PlantFamily, weighted_output
 from .multibody import Corner, assemble, scale_actuators
 
 STATES = ("y_s", "y_c", "dy_s", "dy_c")
@@ -39,6 +39,6 @@ def performance(values, weights):
     ], len(ACTUATORS), weights["rho"])
 
 
-MODEL = PlantModel("thesis-quarter", STATES, DISTURBANCES, ACTUATORS,
+MODEL = PlantFamily("thesis-quarter", STATES, DISTURBANCES, ACTUATORS,
                    weights={"alpha": 10.0, "beta": 1.0, "rho": 8e-10}, step=(1.0,),
                    build=build, performance=performance)

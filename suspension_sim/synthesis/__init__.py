@@ -1,8 +1,8 @@
-"""One ``synthesize(problem, method)`` over interchangeable LMI/Riccati methods.
+"""Every synthesis method behind one ``synthesize(problem, spec)`` and one ``verify``.
 
-=======================  ==================================  ===========
+=======================  ==================================  ===========================
 method                   source                              bound
-=======================  ==================================  ===========
+=======================  ==================================  ===========================
 ``lqr``                  thesis §3.3, (3.13)                 H2, nominal
 ``h2``                   thesis Thm 3.5.1                    H2, nominal
 ``h2-guaranteed-cost``   thesis Thm 3.5.2                    H2, polytope
@@ -10,33 +10,29 @@ method                   source                              bound
 ``hinf-guaranteed-cost`` thesis Thm 3.6.3                    Hinf, polytope
 ``mixed-h2-hinf``        thesis Thm 3.6.1 at every vertex    H2 with Hinf <= gamma
 ``sof-guaranteed-cost``  paper Theorem 1                     output energy, polytope
-=======================  ==================================  ===========
+``youla``                thesis §3.7, §5.5                   Hinf on a frequency grid, nominal
+=======================  ==================================  ===========================
+
+The registry is ``methods.METHODS``.  Importing this package, its problem
+and result types or ``solver`` loads no solver: ``synthesize``, ``verify``
+and ``METHODS`` are loaded on first use, so verification and artifacts can
+be read without cvxpy.
 """
 from __future__ import annotations
 
-from . import h2, hinf, lqr, sof
-from .problem import DesignProblem, LinearSystem
+from .problem import DesignProblem, GeneralizedPlant
 from .result import SynthesisResult
+from .solver import SolveInfo
+
+_LAZY = ("synthesize", "verify", "METHODS", "Method")
 
 
-def synthesize(problem: DesignProblem, method: str, gamma: float | None = None,
-               sof_spec=None) -> SynthesisResult:
-    """Run ``method`` on ``problem``; see the module table."""
-    if method == "lqr":
-        return lqr.synthesize(problem)
-    if method == "h2":
-        return h2.optimal(problem)
-    if method == "h2-guaranteed-cost":
-        return h2.guaranteed_cost(problem)
-    if method == "hinf":
-        return hinf.optimal(problem)
-    if method == "hinf-guaranteed-cost":
-        return hinf.guaranteed_cost(problem)
-    if method == "mixed-h2-hinf":
-        return hinf.mixed(problem, gamma)
-    if method == "sof-guaranteed-cost":
-        return sof.synthesize(problem, sof_spec)
-    raise ValueError(f"unknown method {method!r}")
+def __getattr__(name: str):
+    if name in _LAZY:
+        from . import methods
+        return getattr(methods, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
-__all__ = ["synthesize", "DesignProblem", "LinearSystem", "SynthesisResult"]
+__all__ = ["synthesize", "verify", "METHODS", "Method", "DesignProblem", "GeneralizedPlant", "SynthesisResult",
+           "SolveInfo"]

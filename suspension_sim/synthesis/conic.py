@@ -31,11 +31,8 @@ import numpy as np
 import scipy.linalg  # noqa: F401 - loads scipy's OpenBLAS, which Clarabel calls for LAPACK
 import scipy.sparse as sp
 
-#: Clarabel settings for every direct solve.  No warm start exists to misuse:
-#: each solve builds a fresh solver.  Static regularization is kept small
-#: because the LMIs carry an explicit margin that it would otherwise blur.
-SETTINGS = dict(static_regularization_constant=1e-8, max_iter=400,
-                tol_gap_abs=1e-7, tol_gap_rel=1e-7, tol_feas=1e-7, max_threads=1)
+from . import solver
+
 
 SOLVED = ("Solved",)
 INFEASIBLE = ("PrimalInfeasible", "DualInfeasible", "AlmostPrimalInfeasible", "AlmostDualInfeasible")
@@ -344,41 +341,33 @@ class ConicSolution:
     attempts: int
 
 
-EQUILIBRATE_THEN_NOT = ({}, {"equilibrate_enable": False})
-
-
-def solve_data(A, b, c, cones, attempts=EQUILIBRATE_THEN_NOT, **settings) -> ConicSolution:
-    """Clarabel on ``(A, b, c, cones)``; unless solved or certified infeasible,
-    try again with the next settings in ``attempts`` (by default: once more,
-    with equilibration off).
+def solve_data(A, b, c, cones, settings=solver.LMI, attempts=solver.EQUILIBRATE_THEN_NOT) -> ConicSolution:
+    """Clarabel on ``(A, b, c, cones)`` with ``settings`` (``solver.LMI`` by default) and
+    ``solver.DIRECT``, retried over ``attempts`` unless solved or certified infeasible
+    (``solver.with_retries``).  Each solve builds a fresh solver: no warm start.
 
     ``status`` is Clarabel's (``"Solved"``, ``"PrimalInfeasible"``, ...);
-    ``x``, ``z``, ``s`` are set only when solved.  A Rust panic inside
-    Clarabel surfaces as ``BaseException``; it is treated as a failed attempt
-    (``KeyboardInterrupt`` still propagates).
+    ``x``, ``z``, ``s`` are set only when solved.
     """
     start = time.perf_counter()
     n = A.shape[1]
     P = sp.csc_matrix((n, n))
     A = A if sp.issparse(A) else sp.csc_matrix(A)
-    status, out, tries = "not solved", None, 0
-    for extra in attempts:
-        tries += 1
+    result = [None]
+
+    def once(extra: dict) -> str:
+        result[0] = None
         s = clarabel.DefaultSettings()
         s.verbose = False
-        for k, v in {**SETTINGS, **settings, **extra}.items():
+        for k, v in {**settings, **solver.DIRECT, **extra}.items():
             setattr(s, k, v)
-        try:
-            with serial_blas():
-                out = clarabel.DefaultSolver(P, c, A, b, cones, s).solve()
-            status = str(out.status)
-        except BaseException as exc:    # noqa: BLE001 - pyo3 PanicException derives from BaseException
-            if isinstance(exc, KeyboardInterrupt):
-                raise
-            status, out = f"solver error ({type(exc).__name__})", None
-            continue
-        if status in SOLVED or status in ("PrimalInfeasible", "DualInfeasible"):
-            break
+        with serial_blas():
+            result[0] = clarabel.DefaultSolver(P, c, A, b, cones, s).solve()
+        return str(result[0].status)
+
+    status, tries = solver.with_retries(once, attempts,
+                                        lambda st: st in SOLVED or st in ("PrimalInfeasible", "DualInfeasible"))
+    out = result[0]
     seconds = time.perf_counter() - start
     if out is None or status not in SOLVED:
         return ConicSolution(status, None, None, None, float("nan"), 0 if out is None else out.iterations,

@@ -17,9 +17,10 @@ import numpy as np
 
 from ..errors import InfeasibleDesign
 from . import conic
-from .lmi import Scaling, SolveInfo, min_eig, scaled, scaling_for, solve, sym
+from .lmi import Scaling, min_eig, scaled, scaling_for, solve, sym
 from .problem import DesignProblem
 from .result import SynthesisResult
+from .solver import SolveInfo
 
 MARGIN = 1e-7  # strict inequalities, in scaled coordinates
 

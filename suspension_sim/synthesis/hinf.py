@@ -9,13 +9,13 @@ import cvxpy as cp
 import numpy as np
 
 from .lmi import min_eig, scaled, scaling_for, solve, sym
-from .problem import DesignProblem, LinearSystem
+from .problem import DesignProblem, GeneralizedPlant
 from .result import SynthesisResult
 
 MARGIN = 1e-7
 
 
-def _bounded_real(v: LinearSystem, X, Y, mu):
+def _bounded_real(v: GeneralizedPlant, X, Y, mu):
     """The block of (3.116)/(3.127)/(3.111); must be >= 0."""
     CXDY = v.C @ X + v.D @ Y
     return cp.bmat([[-v.A @ X - X @ v.A.T - v.B2 @ Y - Y.T @ v.B2.T - mu * (v.B1 @ v.B1.T), CXDY.T],

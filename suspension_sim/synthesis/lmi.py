@@ -1,4 +1,4 @@
-"""Shared LMI machinery: problem scaling and a checked Clarabel solve.
+"""Shared LMI machinery: problem scaling and a checked Clarabel solve through cvxpy.
 
 Why scale: tyre stiffness ~1e5 against rho ~1e-9 puts the raw LMIs beyond
 what an interior-point solver resolves (Clarabel reports
@@ -16,7 +16,9 @@ import numpy as np
 import scipy.linalg as sla
 
 from ..errors import InfeasibleDesign
-from .problem import DesignProblem, LinearSystem
+from . import solver
+from .problem import DesignProblem, GeneralizedPlant
+from .solver import SolveInfo
 
 _OK = ("optimal",)
 
@@ -31,13 +33,13 @@ class Scaling:
         return self.S @ K_scaled @ np.linalg.inv(self.T)
 
 
-def input_scaling(sys: LinearSystem) -> np.ndarray:
+def input_scaling(sys: GeneralizedPlant) -> np.ndarray:
     """``S`` so that each input's weight in ``D'D`` becomes 1."""
     w = np.sqrt(np.diag(sys.D.T @ sys.D))
     return np.diag(np.where(w > 0, 1.0 / np.where(w > 0, w, 1.0), 1.0))
 
 
-def state_scaling(sys: LinearSystem, S: np.ndarray) -> np.ndarray:
+def state_scaling(sys: GeneralizedPlant, S: np.ndarray) -> np.ndarray:
     """``T`` from the state spread of the nominal LQR loop driven by ``B1``.
 
     The controllability gramian of that loop is what ``X`` approximates in
@@ -66,7 +68,7 @@ def scaling_for(problem: DesignProblem) -> Scaling:
     return Scaling(state_scaling(problem.nominal, S), S)
 
 
-def scaled(problem: DesignProblem, scale: Scaling) -> tuple[list[LinearSystem], LinearSystem]:
+def scaled(problem: DesignProblem, scale: Scaling) -> tuple[list[GeneralizedPlant], GeneralizedPlant]:
     return ([v.transformed(scale.T, scale.S) for v in problem.vertices],
             problem.nominal.transformed(scale.T, scale.S))
 
@@ -76,30 +78,15 @@ def sym(M):
     return (M + M.T) / 2
 
 
-@dataclass(frozen=True)
-class SolveInfo:
-    name: str
-    status: str
-    seconds: float
-    iterations: int | None
-
-
-CLARABEL_SETTINGS = dict(warm_start=False, static_regularization_constant=1e-8,
-                         max_iter=400, tol_gap_abs=1e-7, tol_gap_rel=1e-7, tol_feas=1e-7)
-
-
 def solve(problem: cp.Problem, design: str) -> SolveInfo:
-    """Solve with Clarabel; retry with equilibration off; raise if not optimal."""
+    """Solve with Clarabel (``solver.LMI``, ``solver.EQUILIBRATE_THEN_NOT``); raise if not optimal."""
     start = time.perf_counter()
-    status = "not solved"
-    for extra in ({}, {"equilibrate_enable": False}):
-        try:
-            problem.solve(solver=cp.CLARABEL, **CLARABEL_SETTINGS, **extra)
-            status = problem.status
-        except cp.error.SolverError as exc:
-            status = f"solver error ({exc})".splitlines()[0]
-        if status in _OK:
-            break
+
+    def once(extra: dict) -> str:
+        problem.solve(solver=cp.CLARABEL, warm_start=False, **solver.LMI, **extra)
+        return problem.status
+
+    status, _ = solver.with_retries(once, solver.EQUILIBRATE_THEN_NOT, lambda st: st in _OK)
     seconds = time.perf_counter() - start
     if status not in _OK:
         raise InfeasibleDesign(f"design {design!r} failed: solver status {status!r}")

@@ -12,9 +12,9 @@ import numpy as np
 import scipy.linalg as sla
 
 from ..errors import InfeasibleDesign
-from .lmi import SolveInfo
 from .problem import DesignProblem
 from .result import SynthesisResult
+from .solver import SolveInfo
 
 
 def riccati_gain(A, B2, C, D):

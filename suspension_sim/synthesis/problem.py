@@ -1,18 +1,22 @@
 """The design problem handed to every synthesis method.
 
-``dx/dt = A x + B1 w + B2 u``, ``z = C x + D u``, one ``LinearSystem`` per
+``dx/dt = A x + B1 w + B2 u``, ``z = C x + D u``, one ``GeneralizedPlant`` per
 polytope vertex (the thesis's ``M_i ~ (A, B2)_i``), plus the nominal point.
+No solver here: verification reads these types without cvxpy.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
+from ..lti import StateSpace
+
 
 @dataclass(frozen=True)
-class LinearSystem:
-    """One generalized plant.  ``C1`` is the measured output (SOF only)."""
+class GeneralizedPlant:
+    """One generalized plant: inputs ``w`` (through ``B1``) and ``u`` (``B2``), performance
+    output ``z`` (``C``, ``D``) and, for static output feedback only, the measured ``y = C1 x``."""
 
     A: np.ndarray
     B1: np.ndarray
@@ -21,12 +25,13 @@ class LinearSystem:
     D: np.ndarray
     C1: np.ndarray | None = None
 
-    def closed_loop(self, K: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(A + B2 K', B1, C + D K')`` with ``K' = K C1`` under output feedback."""
+    def closed_loop(self, K: np.ndarray) -> StateSpace:
+        """From ``w`` to ``z`` under ``u = K x`` (``u = K y`` under output feedback):
+        ``(A + B2 K', B1, C + D K', 0)`` with ``K' = K C1``."""
         Kx = K if self.C1 is None else K @ self.C1
-        return self.A + self.B2 @ Kx, self.B1, self.C + self.D @ Kx
+        return StateSpace.strictly_proper(self.A + self.B2 @ Kx, self.B1, self.C + self.D @ Kx)
 
-    def transformed(self, T: np.ndarray, S: np.ndarray) -> "LinearSystem":
+    def transformed(self, T: np.ndarray, S: np.ndarray) -> "GeneralizedPlant":
         """The same system in coordinates ``x = T x~``, ``u = S u~``."""
         Ti = np.linalg.inv(T)
         return replace(self, A=Ti @ self.A @ T, B1=Ti @ self.B1, B2=Ti @ self.B2 @ S,
@@ -36,16 +41,12 @@ class LinearSystem:
 
 @dataclass(frozen=True)
 class DesignProblem:
-    """Vertices, nominal point and interior samples of one design.
-
-    ``labels`` name the vertices (their parameter values) for reports.
-    """
+    """Vertices, nominal point and interior samples of one design (``name`` is the spec's)."""
 
     name: str
-    vertices: tuple[LinearSystem, ...]
-    nominal: LinearSystem
-    samples: tuple[LinearSystem, ...] = ()
-    options: dict = field(default_factory=dict)
+    vertices: tuple[GeneralizedPlant, ...]
+    nominal: GeneralizedPlant
+    samples: tuple[GeneralizedPlant, ...] = ()
 
     @property
     def n_states(self) -> int:

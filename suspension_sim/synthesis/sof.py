@@ -26,7 +26,6 @@ tests check that the two agree.
 """
 from __future__ import annotations
 
-import itertools
 import multiprocessing
 import os
 import time
@@ -37,13 +36,14 @@ import numpy as np
 import scipy.linalg as sla
 
 from ..errors import InfeasibleDesign
-from . import conic
-from .lmi import SolveInfo, min_eig
+from . import conic, solver
+from .lmi import min_eig
 from .problem import DesignProblem
+from ..verification import box_vertices
 from .result import SynthesisResult
+from .solver import SolveInfo
 
 EPS = 1e-6
-SETTINGS = dict(warm_start=False, static_regularization_constant=1e-7, max_iter=200)
 
 
 def _F(nrow, ncol):
@@ -51,11 +51,6 @@ def _F(nrow, ncol):
     k = min(nrow, ncol)
     M[:k, :k] = np.eye(k)
     return M
-
-
-def box_vertices(half_widths) -> list[np.ndarray]:
-    """The 2^n corners of the initial-condition box (6)."""
-    return [np.array(s) * np.asarray(half_widths) for s in itertools.product((-1.0, 1.0), repeat=len(half_widths))]
 
 
 class Theorem1:
@@ -96,18 +91,16 @@ class Theorem1:
     def solve(self, rho: float, eta: float):
         """``(beta, K_paper)`` or ``None`` if infeasible at this ``(rho, eta)``."""
         self.rho.value, self.eta.value = rho, eta
-        for extra in ({}, {"equilibrate_enable": False}):
-            try:
-                self.problem.solve(solver=cp.CLARABEL, **SETTINGS, **extra)
-            except Exception:               # noqa: BLE001 - solver failure = infeasible here
-                continue
-            except BaseException as exc:    # Clarabel's Rust panic surfaces as a BaseException
-                if isinstance(exc, KeyboardInterrupt):
-                    raise
-                continue
-            if self.problem.status == "optimal" and self.w.value and self.w.value > 0:
-                return 1.0 / float(self.w.value), self.V.value @ np.linalg.inv(self.U.value)
-        return None
+
+        def once(extra: dict) -> str:
+            self.problem.solve(solver=cp.CLARABEL, warm_start=False, **solver.THEOREM1, **extra)
+            return self.problem.status
+
+        status, _ = solver.with_retries(once, solver.EQUILIBRATE_THEN_NOT, lambda st: self._feasible(st))
+        return (1.0 / float(self.w.value), self.V.value @ np.linalg.inv(self.U.value)) if self._feasible(status) else None
+
+    def _feasible(self, status: str) -> bool:
+        return status == "optimal" and bool(self.w.value) and self.w.value > 0
 
 
 class DirectTheorem1:
@@ -138,11 +131,10 @@ class DirectTheorem1:
     (without, then with its own equilibration) goes to ``Theorem1``.
     """
 
-    SETTINGS = dict(static_regularization_constant=1e-7, max_iter=200)   # tolerances 1e-7: conic.SETTINGS
     #: The scaling above already equilibrates the data; Clarabel's own
     #: equilibration on top costs iterations (12 instead of 9.7 on the paper's
     #: DE points) and 7% "AlmostSolved".  So it is off first and on for the retry.
-    ATTEMPTS = ({"equilibrate_enable": False}, {})
+    ATTEMPTS = solver.NOT_THEN_EQUILIBRATE
     LAZY_RTOL = 1e-7        # a dropped constraint may be violated by this much (relative)
     NEAR_ACTIVE = 0.9       # working set: vertices with x'X^-1 x >= this times the largest, at the reference
 
@@ -247,7 +239,7 @@ class DirectTheorem1:
         working = self.working
         while True:
             data, (X, U, V, w) = self._data_for(working)
-            sol = conic.solve_data(*data.at((rho, eta)), attempts=self.ATTEMPTS, **self.SETTINGS)
+            sol = conic.solve_data(*data.at((rho, eta)), solver.THEOREM1_DIRECT, self.ATTEMPTS)
             self.stats["direct"] += 1
             self.stats["iterations"] += sol.iterations
             if sol.status in ("PrimalInfeasible", "AlmostPrimalInfeasible"):
@@ -311,9 +303,9 @@ def _worker_solve(task):
     reference, points = task
     if reference is not None:
         _WORKER.adopt(reference)
-    before = Counter(getattr(_WORKER, "stats", {}))
+    before = Counter(_WORKER.stats)
     out = [_WORKER.solve(float(r), float(e)) for r, e in points]
-    return [None if o is None else o[0] for o in out], Counter(getattr(_WORKER, "stats", {})) - before
+    return [None if o is None else o[0] for o in out], Counter(_WORKER.stats) - before
 
 
 def default_workers() -> int:
@@ -328,11 +320,9 @@ def default_workers() -> int:
 RESCALE_FACTOR = 2.0    # rescale DirectTheorem1 when the best beta beats the reference's by this
 
 
-def tune(thm, tuning: dict, on_eval=None, workers: int | None = None) -> tuple[float, float, int]:
-    """``(rho, eta, solves)`` minimizing beta by differential evolution (paper §3).
+def tune(thm: DirectTheorem1, tuning: dict, on_eval=None, workers: int | None = None) -> tuple[float, float, int]:
+    """``(rho, eta, solves)`` minimizing beta by differential evolution (paper §3), on ``thm``.
 
-    ``thm`` is anything with ``solve(rho, eta) -> (beta, K) | None``:
-    ``DirectTheorem1`` (what ``synthesize`` uses) or ``Theorem1``.
     ``on_eval(rho, eta, beta_or_None)`` is called after every solve.
 
     The population of each generation is evaluated together (scipy's
@@ -354,12 +344,11 @@ def tune(thm, tuning: dict, on_eval=None, workers: int | None = None) -> tuple[f
     pool = [None]
     best = [np.inf, None]              # beta, (rho, eta)
     ref_beta = [np.inf]
-    scaled = hasattr(thm, "rescale")
 
     def evaluate(points):
         global _WORKER
         betas = []
-        while points and scaled and thm.scale is None:               # no reference yet: solve here
+        while points and thm.scale is None:               # no reference yet: solve here
             out = thm.solve(float(points[0][0]), float(points[0][1]))
             betas.append(None if out is None else out[0])
             if out is not None:
@@ -372,16 +361,15 @@ def tune(thm, tuning: dict, on_eval=None, workers: int | None = None) -> tuple[f
         if pool[0] is None:
             _WORKER = thm
             pool[0] = multiprocessing.get_context("fork").Pool(workers)
-        reference = thm.reference if scaled else None
+        reference = thm.reference
         chunks = [c for c in np.array_split(np.asarray(points), workers) if len(c)]
         for part, stats in pool[0].map(_worker_solve, [(reference, c) for c in chunks]):
             betas += part
-            if hasattr(thm, "stats"):
-                thm.stats.update(stats)
+            thm.stats.update(stats)
         return betas
 
     def cost(x):                     # x: (2, S), the whole trial population of a generation
-        if scaled and best[1] is not None and best[0] * RESCALE_FACTOR < ref_beta[0]:
+        if best[1] is not None and best[0] * RESCALE_FACTOR < ref_beta[0]:
             if thm.rescale(*best[1]):
                 ref_beta[0] = best[0]
                 thm.stats["rescaled"] += 1
@@ -436,58 +424,3 @@ def synthesize(problem: DesignProblem, sof, on_eval=None) -> SynthesisResult:
     details.update(rho=rho, eta=eta, K_paper_convention=K_paper.tolist())
     return SynthesisResult(-K_paper, beta, "sof-cost", True,
                            SolveInfo("CLARABEL", thm.problem.status, seconds, None), residuals, details=details)
-
-
-def worst_cost(sys, K, x0s) -> float:
-    """``max_m x_m' P x_m``, ``P`` the closed loop's output-energy Gramian (exact J)."""
-    A, _, C = sys.closed_loop(K)
-    if np.linalg.eigvals(A).real.max() >= 0:
-        return float("inf")
-    P = sla.solve_continuous_lyapunov(A.T, -C.T @ C)
-    return float(max(x @ P @ x for x in x0s))
-
-
-def peak_output(sys, K, x0s, rows, horizon=5.0, dt=1e-3) -> np.ndarray:
-    """Peak ``|C1 x(t)|`` per measured output over ``x0s``, by exact discretization."""
-    A, _, _ = sys.closed_loop(K)
-    Ad = sla.expm(A * dt)
-    X = np.array(x0s).T
-    peak = np.abs(sys.C1 @ X).max(axis=1)
-    for _ in range(int(horizon / dt)):
-        X = Ad @ X
-        peak = np.maximum(peak, np.abs(sys.C1 @ X).max(axis=1))
-    return peak
-
-
-def verify(problem: DesignProblem, result: SynthesisResult, sof) -> dict:
-    """Independent checks: stability, exact worst-case cost and simulated peaks against the bounds."""
-    K = result.K
-    x0s = box_vertices(sof.initial_box)
-    systems = list(problem.vertices) + list(problem.samples) + [problem.nominal]
-    abscissa = [float(np.linalg.eigvals(s.closed_loop(K)[0]).real.max()) for s in systems]
-    costs = [worst_cost(s, K, x0s) for s in problem.vertices]
-    cost_all = max(costs + [worst_cost(s, K, x0s) for s in problem.samples])
-    peaks = np.max([peak_output(s, K, x0s, None) for s in problem.vertices], axis=0)
-    failures = []
-    if max(abscissa) >= 0:
-        failures.append(f"closed loop unstable (max Re = {max(abscissa):.3g})")
-    if cost_all > result.bound * (1 + 1e-6):
-        failures.append(f"true worst-case cost {cost_all:.6g} exceeds beta {result.bound:.6g}")
-    for name, gamma in sof.peak.items():
-        p = float(peaks[list(sof.measured).index(name)])
-        if p > gamma * (1 + 1e-6):
-            failures.append(f"simulated peak |{name}| {p:.4g} exceeds {gamma:g}")
-    return {
-        "passed": not failures, "failures": failures,
-        "checked": ["closed-loop eigenvalues at every vertex, sample and nominal",
-                    "exact worst-case output energy max_m x_m'Px_m (Lyapunov) at every vertex and sample <= beta",
-                    "peak |y_l| by exact-discretization simulation from every initial-condition vertex <= gamma_l",
-                    "LMI residuals"],
-        "stable_everywhere": max(abscissa) < 0, "worst_spectral_abscissa": max(abscissa),
-        "worst_true_norm": cost_all, "bound_margin": (result.bound - cost_all) / result.bound,
-        "min_lmi_residual": min(result.residuals.values()),
-        "lmi_residuals": result.residuals,
-        "peaks": {name: float(peaks[list(sof.measured).index(name)]) for name in sof.peak},
-        "vertex": [{"cost": c} for c in costs],
-        "nominal": {"cost": worst_cost(problem.nominal, K, x0s)},
-    }

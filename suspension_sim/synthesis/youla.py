@@ -54,149 +54,30 @@ realization's closed loop computes as unstable; verification rejects it.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import cvxpy as cp
 import numpy as np
 import scipy.signal
 
-from ..errors import InfeasibleDesign, SuspensionSimError
-from ..lti import zoh
-from .lmi import SolveInfo, solve
+from .. import analysis
+from ..errors import SuspensionSimError
+from ..lti import StateSpace, series
+from ..plants import get_model, nominal_values
+from ..spec import YoulaOptions, check_options
+from ..verification import Verification
+from .lmi import solve
+from .result import SynthesisResult
+from .solver import SolveInfo
 
 INPUTS = ("r", "y_c", "y_s")
 OUTPUTS = ("u",)
 THESIS_POLES = (complex(-49.68, 102.93), complex(-3.98, 11.41))
 
 
-@dataclass(frozen=True)
-class YoulaOptions:
-    """The ``[design.youla]`` table.
-
-    Attributes
-    ----------
-    a, N : float, int
-        Ritz basis ``Q_i = (a/(s+a))^i``, ``i = 1..N`` (3.145); thesis a = 15, N = 5.
-    W1, W2, W3 : float
-        Static weights on ``r - y_c`` (m/m), ``y_c - y_s`` (m/m), ``u`` (1/N).
-    tracking_limit : float or None
-        m per m of road step: ``y_c - r <= limit`` at all times (overshoot)
-        and ``|y_c - r| <= limit`` from ``settle_time`` on.
-    settle_time : float
-        s, < ``horizon``.
-    force_limit : float or None
-        N per m of road step: ``|u(t)| <= limit``.
-    horizon : float
-        s, the step-response window the constraints are imposed on.
-    time_points, freq_points : int
-        Constraint time grid (uniform on [0, horizon]) and objective
-        frequency grid (logarithmic on ``freq_range``, rad/s).
-    nominal : str
-        ``"poles"`` (thesis §5.5 eigenvalues) or ``"lqr"`` (thesis LQR gain).
-    observer : str
-        ``"known-input"`` or ``"output-only"`` (see the module notes).
-    dc_tracking : bool
-        Require ``y_c / r = 1`` at zero frequency (no steady-state tracking
-        error; an affine equality in the ``X_i``).  Without it the H-infinity
-        objective, whose peak is elsewhere, leaves a static error.
-    """
-
-    a: float = 15.0
-    N: int = 5
-    W1: float = 1.0
-    W2: float = 1.0
-    W3: float = 8e-6
-    tracking_limit: float | None = None
-    settle_time: float = 1.0
-    force_limit: float | None = None
-    horizon: float = 3.0
-    time_points: int = 1501
-    freq_points: int = 400
-    freq_range: tuple[float, float] = (0.1, 1e4)
-    nominal: str = "poles"
-    observer: str = "known-input"
-    dc_tracking: bool = True
-    lqr_weights: dict = field(default_factory=lambda: {"alpha": 10.0, "beta": 1.0, "rho": 8e-10})
-
-
-def check_options(o: YoulaOptions, design: str = "design") -> None:
-    """One-line errors for a non-proper basis or inconsistent units."""
-    def bad(key, msg):
-        return SuspensionSimError(f"design {design!r}: {msg}", key=f"design.youla.{key}")
-    if not (np.isfinite(o.a) and o.a > 0):
-        raise bad("a", f"Ritz basis (a/(s+a))^i needs a > 0 to be stable and proper, got {o.a:g}")
-    if int(o.N) != o.N or o.N < 1:
-        raise bad("N", f"Ritz basis needs N >= 1 elements, got {o.N}")
-    for k in ("W1", "W2", "W3"):
-        if getattr(o, k) < 0:
-            raise bad(f"weights.{k}", f"must be >= 0, got {getattr(o, k):g}")
-    if o.W1 == 0 and o.W2 == 0 and o.W3 == 0:
-        raise bad("weights", "all weights are zero")
-    if not o.horizon > 0:
-        raise bad("horizon", f"step horizon must be > 0 s, got {o.horizon:g}")
-    if not 0 <= o.settle_time < o.horizon:
-        raise bad("settle_time", f"must lie in [0, horizon = {o.horizon:g} s), got {o.settle_time:g} s")
-    if o.tracking_limit is not None and not o.tracking_limit > 0:
-        raise bad("tracking_limit", f"must be > 0 (m per m of step), got {o.tracking_limit:g}")
-    if o.force_limit is not None and not o.force_limit > 0:
-        raise bad("force_limit", f"must be > 0 (N per m of step), got {o.force_limit:g}")
-    if o.time_points < 10:
-        raise bad("time_points", f"need >= 10, got {o.time_points}")
-    if o.freq_points < 20:
-        raise bad("freq_points", f"need >= 20, got {o.freq_points}")
-    lo, hi = o.freq_range
-    if not 0 < lo < hi:
-        raise bad("freq_range", f"need 0 < low < high (rad/s), got [{lo:g}, {hi:g}]")
-    if o.nominal not in ("poles", "lqr"):
-        raise bad("nominal", f"must be \"poles\" or \"lqr\", got {o.nominal!r}")
-    if o.observer not in ("known-input", "output-only"):
-        raise bad("observer", f"must be \"known-input\" or \"output-only\", got {o.observer!r}")
-
-
 # ---------------------------------------------------------------- state-space helpers
 
-@dataclass(frozen=True)
-class SS:
-    A: np.ndarray
-    B: np.ndarray
-    C: np.ndarray
-    D: np.ndarray
-
-    def freq(self, w: np.ndarray) -> np.ndarray:
-        """``G(j w)`` for every ``w``: shape ``(len(w), ny, nu)``."""
-        n = self.A.shape[0]
-        w = np.asarray(w, float)
-        if n == 0:
-            return np.broadcast_to(self.D.astype(complex), (len(w),) + self.D.shape).copy()
-        out = np.empty((len(w), self.C.shape[0], self.B.shape[1]), complex)
-        for k in range(0, len(w), 2000):
-            chunk = w[k:k + 2000]
-            M = 1j * chunk[:, None, None] * np.eye(n) - self.A
-            out[k:k + 2000] = self.D + self.C @ np.linalg.solve(M, np.broadcast_to(self.B, (len(chunk),) + self.B.shape))
-        return out
-
-    def step(self, t: np.ndarray) -> np.ndarray:
-        """Unit-step response on the uniform grid ``t`` (exact): ``(len(t), ny, nu)``."""
-        n, m = self.A.shape[0], self.B.shape[1]
-        Phi, Gam = zoh(self.A, self.B, t[1] - t[0])
-        x = np.zeros((n, m))
-        out = np.empty((len(t), self.C.shape[0], m))
-        for k in range(len(t)):
-            out[k] = self.C @ x + self.D
-            x = Phi @ x + Gam
-        return out
-
-
-def series(G1: SS, G2: SS) -> SS:
-    """``G2 G1`` (``G1`` first)."""
-    n1, n2 = G1.A.shape[0], G2.A.shape[0]
-    A = np.block([[G1.A, np.zeros((n1, n2))], [G2.B @ G1.C, G2.A]])
-    B = np.vstack([G1.B, G2.B @ G1.D])
-    C = np.hstack([G2.D @ G1.C, G2.C])
-    return SS(A, B, C, G2.D @ G1.D)
-
-
-def ritz_basis(a: float, N: int) -> list[SS]:
+def ritz_basis(a: float, N: int) -> list[StateSpace]:
     """``Q_i = (a/(s+a))^i``, ``i = 1..N`` (3.145), each stable and strictly proper.
 
     ``Q_i`` is realized as the i-th state of the chain ``xi_1' = -a xi_1 + a v``,
@@ -207,7 +88,7 @@ def ritz_basis(a: float, N: int) -> list[SS]:
     if int(N) != N or N < 1:
         raise SuspensionSimError(f"Ritz basis needs N >= 1 elements, got {N}")
     A, B = _chain(a, N)
-    return [SS(A[:i, :i], B[:i], np.eye(N)[i - 1:i, :i], np.zeros((1, 1))) for i in range(1, N + 1)]
+    return [StateSpace(A[:i, :i], B[:i], np.eye(N)[i - 1:i, :i], np.zeros((1, 1))) for i in range(1, N + 1)]
 
 
 def _chain(a: float, N: int):
@@ -270,15 +151,15 @@ def nominal_gains(sf: StandardForm, o: YoulaOptions) -> tuple[np.ndarray, np.nda
     return F, np.hstack([Lr, Lm])
 
 
-def factorization(sf: StandardForm, F, L) -> tuple[SS, SS, SS]:
+def factorization(sf: StandardForm, F, L) -> tuple[StateSpace, StateSpace, StateSpace]:
     """``(T1, T2, T3)`` of (3.140) on the outputs ``o`` (Zhou et al. 1996, Thm 12.16)."""
     AF, AL = sf.A + sf.B2 @ F, sf.A + L @ sf.C2
     n = sf.A.shape[0]
-    T1 = SS(np.block([[AF, -sf.B2 @ F], [np.zeros((n, n)), AL]]),
+    T1 = StateSpace(np.block([[AF, -sf.B2 @ F], [np.zeros((n, n)), AL]]),
             np.vstack([sf.B1, sf.B1 + L @ sf.D21]),
             np.hstack([sf.Co + sf.Dou @ F, -sf.Dou @ F]), np.zeros((3, 1)))
-    T2 = SS(AF, sf.B2, sf.Co + sf.Dou @ F, sf.Dou)
-    T3 = SS(AL, sf.B1 + L @ sf.D21, sf.C2, sf.D21)
+    T2 = StateSpace(AF, sf.B2, sf.Co + sf.Dou @ F, sf.Dou)
+    T3 = StateSpace(AL, sf.B1 + L @ sf.D21, sf.C2, sf.D21)
     return T1, T2, T3
 
 
@@ -307,7 +188,7 @@ def realization(sf: StandardForm, F, L, a: float, X: np.ndarray):
     return Ac, Bc, Cc, np.zeros((1, 3))
 
 
-def closed_loop(sf: StandardForm, Ac, Bc, Cc, Dc) -> tuple[SS, SS]:
+def closed_loop(sf: StandardForm, Ac, Bc, Cc, Dc) -> tuple[StateSpace, StateSpace]:
     """The LFT of plant and controller, from ``r`` to ``z`` and to ``o = (y_s, y_c, u)``."""
     if np.any(Dc != 0):
         Acl = np.block([[sf.A + sf.B2 @ Dc @ sf.C2, sf.B2 @ Cc], [Bc @ sf.C2, Ac]])
@@ -317,59 +198,16 @@ def closed_loop(sf: StandardForm, Ac, Bc, Cc, Dc) -> tuple[SS, SS]:
         Bcl = np.vstack([sf.B1, Bc @ sf.D21])
     Co = np.hstack([sf.Co + sf.Dou @ Dc @ sf.C2, sf.Dou @ Cc])
     Do = sf.Dou @ Dc @ sf.D21
-    out = SS(Acl, Bcl, Co, Do)
-    z = SS(Acl, Bcl, sf.Zo @ Co, sf.Zo @ Do + sf.Zr)
+    out = StateSpace(Acl, Bcl, Co, Do)
+    z = StateSpace(Acl, Bcl, sf.Zo @ Co, sf.Zo @ Do + sf.Zr)
     return z, out
-
-
-# ---------------------------------------------------------------- norms (independent of the solver)
-
-def hinf_norm(G: SS, rtol: float = 1e-8) -> float:
-    """H-infinity norm with feedthrough, by bisection on the Hamiltonian test.
-
-    For ``gamma > sigma_max(D)``, ``||G||_inf >= gamma`` iff
-    ``[[A + B R^-1 D'C, B R^-1 B'], [-C'(I + D R^-1 D')C, -(A + B R^-1 D'C)']]``
-    (``R = gamma^2 I - D'D``) has an eigenvalue on the imaginary axis.
-    """
-    A, B, C, D = G.A, G.B, G.C, G.D
-    if np.linalg.eigvals(A).real.max() >= 0:
-        return float("inf")
-    poles = np.abs(np.linalg.eigvals(A))
-    grid = np.concatenate([[0.0], np.logspace(np.log10(poles.min() / 100), np.log10(poles.max() * 100), 800), poles])
-    low = max(float(np.linalg.svd(D, compute_uv=False)[0]), float(np.linalg.norm(G.freq(grid), ord=2, axis=(1, 2)).max()))
-
-    def crosses(gamma):
-        R = gamma ** 2 * np.eye(D.shape[1]) - D.T @ D
-        Ri = np.linalg.inv(R)
-        Ah = A + B @ Ri @ D.T @ C
-        H = np.block([[Ah, B @ Ri @ B.T], [-C.T @ (np.eye(D.shape[0]) + D @ Ri @ D.T) @ C, -Ah.T]])
-        eig = np.linalg.eigvals(H)
-        return bool(np.any(np.abs(eig.real) < 1e-9 * max(1.0, np.abs(eig).max())))
-
-    high = 1.5 * low + 1e-300
-    while crosses(high):
-        high *= 2
-    while high - low > rtol * high:
-        mid = 0.5 * (low + high)
-        if crosses(mid):
-            low = mid
-        else:
-            high = mid
-    return high
-
-
-def hinf_sweep(G: SS, points: int = 20000) -> float:
-    """A lower bound: the peak over a dense log grid (pole frequencies included)."""
-    poles = np.abs(np.linalg.eigvals(G.A))
-    w = np.concatenate([[0.0], np.logspace(np.log10(poles.min() / 100), np.log10(poles.max() * 1e3), points), poles])
-    return float(max(np.linalg.norm(G.freq(w), ord=2, axis=(1, 2)).max(), np.linalg.svd(G.D, compute_uv=False)[0]))
 
 
 # ---------------------------------------------------------------- the convex program
 
 @dataclass(frozen=True)
 class YoulaResult:
-    """A solved Ritz problem, its controller and its independent verification."""
+    """A solved Ritz problem and its controller (``verify`` checks it)."""
 
     X: np.ndarray                 # (N, 3): row i is X_{i+1} of (3.146)
     F: np.ndarray
@@ -380,8 +218,10 @@ class YoulaResult:
     Dc: np.ndarray
     gridded_bound: float          # the solver's epigraph variable t
     solver: SolveInfo
-    report: dict
     standard: StandardForm
+    options: YoulaOptions
+    frequencies: np.ndarray       # the frequency grid the final solve was bounded on (rad/s)
+    exchange: dict                # rounds, frequencies and times of the exchange method
 
 
 def _grids(o: YoulaOptions):
@@ -391,7 +231,7 @@ def _grids(o: YoulaOptions):
 
 
 def synthesize(plant, o: YoulaOptions, design: str = "design") -> YoulaResult:
-    """Solve the gridded Ritz problem of §5.5 and verify the controller it gives."""
+    """Solve the gridded Ritz problem of §5.5 (``verify`` checks the controller it gives)."""
     check_options(o, design)
     sf = standard_form(plant, o)
     F, L = nominal_gains(sf, o)
@@ -464,9 +304,8 @@ def synthesize(plant, o: YoulaOptions, design: str = "design") -> YoulaResult:
         X[i, j] = v
     Ac, Bc, Cc, Dc = realization(sf, F, L, o.a, X)
     wfinal = wf[np.array(sorted(fsel))]
-    report = verify(sf, (Ac, Bc, Cc, Dc), o, ta, wfinal)
-    report["exchange"] = {"rounds": _round + 1, "frequencies": len(fsel), "times": len(tsel)}
-    return YoulaResult(X, F, L, Ac, Bc, Cc, Dc, ta, info, report, sf)
+    exchange = {"rounds": _round + 1, "frequencies": len(fsel), "times": len(tsel)}
+    return YoulaResult(X, F, L, Ac, Bc, Cc, Dc, ta, info, sf, o, wfinal, exchange)
 
 
 def _frequency_map(sf, T1, T2, T3, basis, chans, w):
@@ -483,20 +322,20 @@ def _time_map(T1, T2, T3, basis, chans, t):
     cols = []
     for Qi in basis:
         for j in chans:
-            T3j = SS(T3.A, T3.B, T3.C[j:j + 1], T3.D[j:j + 1])
+            T3j = StateSpace(T3.A, T3.B, T3.C[j:j + 1], T3.D[j:j + 1])
             cols.append(series(series(T3j, Qi), T2).step(t)[:, :, 0])
     return T1.step(t)[:, :, 0], np.stack(cols, axis=2)
 
 
-def verify(sf: StandardForm, K, o: YoulaOptions, tau: float, w: np.ndarray, refine: int = 20) -> dict:
+def verify(res: YoulaResult, refine: int = 20) -> Verification:
     """Closed-loop eigenvalues, true vs gridded H-infinity norm, constraints on a finer grid."""
-    z, out = closed_loop(sf, *K)
-    eig = np.linalg.eigvals(z.A)
-    abscissa = float(eig.real.max())
+    sf, o, tau, w = res.standard, res.options, res.gridded_bound, res.frequencies
+    z, out = closed_loop(sf, res.Ac, res.Bc, res.Cc, res.Dc)
+    abscissa = analysis.spectral_abscissa(z.A)
     stable = abscissa < 0
     gridded = float(np.linalg.norm(z.freq(w), ord=2, axis=(1, 2)).max())
-    bisect = hinf_norm(z) if stable else float("inf")
-    sweep = hinf_sweep(z) if stable else float("inf")
+    bisect = analysis.hinf_norm(z, rtol=1e-8) if stable else float("inf")
+    sweep = analysis.hinf_norm_sweep(z, points=20000) if stable else float("inf")
     true = max(bisect, sweep)
     tf = np.linspace(0.0, o.horizon, refine * (o.time_points - 1) + 1)
     s = out.step(tf)[:, :, 0]
@@ -523,33 +362,37 @@ def verify(sf: StandardForm, K, o: YoulaOptions, tau: float, w: np.ndarray, refi
         failures.append(f"gridded norm of the realization {gridded:.6g} differs from the solver's bound {tau:.6g}")
     if stable and abs(bisect - sweep) > 1e-4 * true:
         failures.append(f"H-infinity bisection {bisect:.6g} and sweep {sweep:.6g} disagree")
-    return {
-        "passed": not failures, "failures": failures,
-        "stable_everywhere": bool(stable), "worst_spectral_abscissa": abscissa,
-        "closed_loop_order": int(z.A.shape[0]),
-        "hinf_gridded": gridded, "hinf_true": true, "hinf_bisection": bisect, "hinf_sweep": sweep,
-        "hinf_true_over_gridded": true / gridded if stable else float("inf"),
-        "bound_margin": None, "min_lmi_residual": float("nan"),
-        "constraint_margins": margins, "dc_gain_y_c": dc_yc,
-        "step_peaks": {"y_c_max": float(yc.max()), "u_abs_max": float(np.abs(u).max()),
-                       "workspace_abs_max": float(np.abs(s[:, 1] - s[:, 0]).max())},
-        "fine_time_points": int(len(tf)),
-    }
+    return Verification(
+        passed=not failures, failures=tuple(failures),
+        checked=("closed-loop eigenvalues of the LFT of plant and controller realization",
+                 "gridded H-infinity norm of the realization against the solver's bound",
+                 "true H-infinity norm by Hamiltonian bisection, cross-checked by a refined 20,000-point sweep",
+                 f"step constraints and static tracking on a time grid {refine}x finer than the design's"),
+        stable_everywhere=bool(stable), worst_spectral_abscissa=abscissa,
+        worst_true_norm=true, bound_margin=None, min_lmi_residual=float("nan"),
+        vertex=({"hinf": true},), nominal={"hinf": true},
+        evidence={
+            "closed_loop_order": int(z.A.shape[0]),
+            "hinf_gridded": gridded, "hinf_true": true, "hinf_bisection": bisect, "hinf_sweep": sweep,
+            "hinf_true_over_gridded": true / gridded if stable else float("inf"),
+            "constraint_margins": margins, "dc_gain_y_c": dc_yc,
+            "step_peaks": {"y_c_max": float(yc.max()), "u_abs_max": float(np.abs(u).max()),
+                           "workspace_abs_max": float(np.abs(s[:, 1] - s[:, 0]).max())},
+            "fine_time_points": int(len(tf)),
+            "exchange": dict(res.exchange),
+        })
 
 
-# ---------------------------------------------------------------- spec -> artifact
+# ---------------------------------------------------------------- spec -> synthesis result
 
 def options_from_spec(spec) -> YoulaOptions:
     o = spec.youla if spec.youla is not None else YoulaOptions()
     return YoulaOptions(**{**o.__dict__, "lqr_weights": dict(spec.weights)})
 
 
-def run_design(spec):
-    """``method = "youla"``: synthesize, verify and package as an :class:`Artifact`."""
-    from .. import __version__
-    from ..artifact import Artifact
-    from ..plants import get_model, nominal_values
-
+def synthesize_spec(spec) -> SynthesisResult:
+    """``method = "youla"``: the Ritz design of ``spec`` as a :class:`SynthesisResult`
+    (``K`` is the controller's feedthrough; its realization is in ``details``)."""
     if spec.model != "thesis-quarter" or spec.passive:
         raise SuspensionSimError("youla designs are for the active thesis quarter car (thesis §5.5)",
                                  file=spec.file, key="plant.model")
@@ -557,33 +400,18 @@ def run_design(spec):
         raise SuspensionSimError("youla designs are nominal (thesis §5.5); remove [plant.uncertainty]",
                                  file=spec.file, key="plant.uncertainty")
     o = options_from_spec(spec)
-    model = get_model(spec.model)
-    values = nominal_values(spec.model, spec.parameters)
-    plant = model.build(values, False)
+    plant = get_model(spec.model).build(nominal_values(spec.model, spec.parameters), False)
     try:
         res = synthesize(plant, o, spec.name)
     except SuspensionSimError as exc:
         raise type(exc)(exc.message, file=spec.file, key=exc.key) from None
-    rep = res.report
-    art = Artifact(
-        name=spec.name, method="youla", plant=spec.model, passive=False, parameters=dict(values),
-        uncertainty={}, disturbance="road", weights={"W1": o.W1, "W2": o.W2, "W3": o.W3},
-        states=model.states, actuators=model.actuators, measured=None, change_of_variables=None,
-        K=res.Dc.tolist(), bound=res.gridded_bound, norm="hinf", guaranteed_over_polytope=False,
-        extra_bounds={}, vertices=[{}], vertex_norms=[rep["hinf_true"]], nominal_norm=rep["hinf_true"],
-        stable=rep["stable_everywhere"],
-        solver={"name": res.solver.name, "status": res.solver.status, "seconds": res.solver.seconds,
-                "iterations": res.solver.iterations},
-        verification=rep,
-        details={"realization": {"A": res.Ac.tolist(), "B": res.Bc.tolist(), "C": res.Cc.tolist(),
-                                 "D": res.Dc.tolist(), "inputs": list(INPUTS), "outputs": list(OUTPUTS)},
-                 "ritz": {"a": o.a, "N": o.N, "X": res.X.tolist()},
-                 "nominal": {"F": res.F.tolist(), "L": res.L.tolist(), "kind": o.nominal, "observer": o.observer},
-                 "bound_is": "max over the frequency grid of sigma_max(H(jw)); verification.hinf_true is the true norm"},
-        spec=dict(spec.source), version=__version__)
-    if not rep["passed"]:
-        raise InfeasibleDesign(f"design {spec.name!r} failed verification: {rep['failures'][0]}", file=spec.file)
-    return art
+    details = {"realization": {"A": res.Ac.tolist(), "B": res.Bc.tolist(), "C": res.Cc.tolist(),
+                               "D": res.Dc.tolist(), "inputs": list(INPUTS), "outputs": list(OUTPUTS)},
+               "ritz": {"a": o.a, "N": o.N, "X": res.X.tolist()},
+               "nominal": {"F": res.F.tolist(), "L": res.L.tolist(), "kind": o.nominal, "observer": o.observer},
+               "bound_is": "max over the frequency grid of sigma_max(H(jw)); verification.hinf_true is the true norm"}
+    return SynthesisResult(res.Dc, res.gridded_bound, "hinf", False, res.solver, details=details,
+                           weights={"W1": o.W1, "W2": o.W2, "W3": o.W3}, certificate=res)
 
 
-__all__ = ["YoulaOptions", "YoulaResult", "ritz_basis", "synthesize", "hinf_norm", "run_design", "INPUTS"]
+__all__ = ["YoulaOptions", "YoulaResult", "ritz_basis", "synthesize", "verify", "synthesize_spec", "INPUTS"]

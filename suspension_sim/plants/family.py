@@ -1,4 +1,4 @@
-"""What each plant module declares: signal names, weights, builders."""
+"""A plant family: what each plant module declares (signal names, weights, builders)."""
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -10,7 +10,7 @@ from .base import Plant
 
 
 @dataclass(frozen=True)
-class PlantModel:
+class PlantFamily:
     """A family of linear plants over a parameter table.
 
     Attributes
