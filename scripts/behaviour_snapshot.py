@@ -20,7 +20,7 @@ works on any revision, before or after a refactor, and writes into DIR:
 
 ``compare OLD NEW`` prints one verdict line per item and exits 1 on any difference:
 
-* reproduce text identical;
+* reproduce text identical, but for its wall times (:data:`WALL_TIME`);
 * each NEW MCAP (runs and worst-run logs) replays bit for bit with the
   running checkout (``replay``, exit 0 and "bit for bit"), and its messages
   (topic, schema, log and publish time, bytes) equal OLD's; its attachments
@@ -41,6 +41,7 @@ import csv
 import io
 import json
 import os
+import re
 import subprocess
 import sys
 import time
@@ -52,6 +53,8 @@ IGNORED_ARTIFACT_FIELDS = (
     ("version",),              # the package version string: a refactor may bump it
     ("solver", "seconds"),     # the solver's wall time
 )
+# wall times in reproduce's text ("solver optimal in 3.42 s", "1010 solves in 74.4 s"): masked
+WALL_TIME = re.compile(rb"\bin \d+(\.\d+)? s\b")
 IGNORED_METADATA = (
     ("suspension_sim", "git_revision"),   # the checkout's commit, by construction different
     ("scenario", "file"),                 # the scenario's absolute path: in another checkout's folder
@@ -202,7 +205,7 @@ def compare(old: Path, new: Path) -> int:
         rev = (p / "REVISION").read_text().strip() if (p / "REVISION").exists() else "?"
         print(f"{p}: revision {rev}")
     if (old / "reproduce.txt").exists() or (new / "reproduce.txt").exists():
-        _same_file(v, old, new, "reproduce.txt", "reproduce all text")
+        _same_file(v, old, new, "reproduce.txt", "reproduce all text (wall times masked)", WALL_TIME)
     for name in _names(old, new, "runs", "*.mcap"):
         _mcap(v, old / "runs" / name, new / "runs" / name, f"run {name}")
     for name in _names(old, new, "runs", "*.json"):
@@ -219,12 +222,14 @@ def _names(old: Path, new: Path, sub: str, pattern: str) -> list[str]:
     return sorted({p.name for d in (old, new) for p in (d / sub).glob(pattern)})
 
 
-def _same_file(v: Verdicts, old: Path, new: Path, rel: str, item: str) -> None:
+def _same_file(v: Verdicts, old: Path, new: Path, rel: str, item: str, mask: re.Pattern | None = None) -> None:
     a, b = old / rel, new / rel
     if not a.exists() or not b.exists():
         v.say(False, item, f"missing in {'OLD' if not a.exists() else 'NEW'}")
         return
     ta, tb = _unrooted(a.read_bytes(), a), _unrooted(b.read_bytes(), b)
+    if mask is not None:
+        ta, tb = mask.sub(b"in <wall time> s", ta), mask.sub(b"in <wall time> s", tb)
     if ta == tb:
         v.say(True, item)
         return
