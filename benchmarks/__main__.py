@@ -2,8 +2,8 @@
 
 Each script measures its own baseline in the same run and prints ratios:
 synthesis (against unscaled cvxpy), the closed loop (against ``mj_step``'s C
-loop), logging (against the run's wall time) and campaigns (against
-``mujoco.rollout``).
+loop), logging (against the run's wall time), campaigns (against
+``mujoco.rollout``) and the tyre tiers (against the point tyre).
 """
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 SCRIPTS = (("synthesis.py", []), ("loop.py", ["--quick"]), ("log_overhead.py", ["--repeat", "1"]),
-           ("campaign.py", []))
+           ("campaign.py", []), ("tyres.py", ["--quick"]))
 
 
 def main() -> int:

@@ -58,6 +58,7 @@ _INTEGRATORS = {"RK4": mujoco.mjtIntegrator.mjINT_RK4, "Euler": mujoco.mjtIntegr
 _LAG_DYN = {"RK4": mujoco.mjtDyn.mjDYN_FILTER, "Euler": mujoco.mjtDyn.mjDYN_FILTEREXACT,
             "implicit": mujoco.mjtDyn.mjDYN_FILTEREXACT, "implicitfast": mujoco.mjtDyn.mjDYN_FILTEREXACT}
 _ON = {True: mujoco.mjtLimited.mjLIMITED_TRUE, False: mujoco.mjtLimited.mjLIMITED_FALSE}
+TYRES = ("point", "contact")
 
 
 @dataclass(frozen=True)
@@ -106,6 +107,13 @@ class PhysicsOptions:
         ``"RK4"``, ``"Euler"``, ``"implicit"`` or ``"implicitfast"``.
     timestep : float
         Seconds.
+    tyre : str
+        The tyre's physics tier (:data:`TYRES`): ``"point"``, the actuator
+        that follows the road height at the wheel centre (the linear plants'
+        tyre, and the reference); ``"contact"``, one MuJoCo contact between a
+        sphere on the wheel and a road surface on a mocap body, with the
+        tyre's stiffness and damping (``<model>_contact.xml``; see each
+        model's README).  A contact tyre is unilateral by construction.
     """
 
     unilateral_tyre: bool = True
@@ -118,6 +126,7 @@ class PhysicsOptions:
     passive: bool = False
     integrator: str = "RK4"
     timestep: float = 1e-3
+    tyre: str = "point"
 
 
 @dataclass(frozen=True)
@@ -262,8 +271,7 @@ def build_spec(model_name: str, values: Mapping[str, float] | None = None,
     """
     lay = _layout(model_name)
     v = nominal_values(model_name, values)   # fills in what values leaves out, and checks it
-    path = MJCF_ROOT / lay.directory / ("scene.xml" if scene else f"{lay.directory}.xml")
-    spec = mujoco.MjSpec.from_file(str(path))
+    spec = mujoco.MjSpec.from_file(str(model_file(model_name, options.tyre, scene)))
     _set_options(spec, options)
     g = -float(spec.option.gravity[2])
     _set_bodies(spec, model_name, lay, v)
@@ -280,6 +288,15 @@ def build_spec(model_name: str, values: Mapping[str, float] | None = None,
     return spec
 
 
+def model_file(model_name: str, tyre: str = "point", scene: bool = True):
+    """The MJCF file of ``model_name``'s tyre tier: ``[<model>|scene][_contact].xml``."""
+    lay = _layout(model_name)
+    if tyre not in TYRES:
+        raise SuspensionSimError(f"unknown tyre {tyre!r}; known: {', '.join(TYRES)}", key="physics.tyre")
+    suffix = "" if tyre == "point" else f"_{tyre}"
+    return MJCF_ROOT / lay.directory / (f"scene{suffix}.xml" if scene else f"{lay.directory}{suffix}.xml")
+
+
 def _set_options(spec: mujoco.MjSpec, o: PhysicsOptions) -> None:
     if o.integrator not in _INTEGRATORS:
         raise SuspensionSimError(f"unknown integrator {o.integrator!r}; known: {', '.join(_INTEGRATORS)}",
@@ -289,6 +306,9 @@ def _set_options(spec: mujoco.MjSpec, o: PhysicsOptions) -> None:
                        ("actuator_lag", o.actuator_lag)):
         if value is not None and not value > 0:
             raise SuspensionSimError(f"must be > 0, got {value!r}", key=f"physics.{key}")
+    if o.tyre != "point" and not o.unilateral_tyre:
+        raise SuspensionSimError(f"a {o.tyre!r} tyre only pushes; unilateral_tyre = false needs the point tyre",
+                                 key="physics.unilateral_tyre")
     spec.option.integrator = _INTEGRATORS[o.integrator]
     spec.option.timestep = o.timestep
 
@@ -329,6 +349,9 @@ def _set_travel(spec, lay, o, loads, springs) -> None:
 
 
 def _set_tyres(spec, name, lay, v, o, loads, g) -> None:
+    if o.tyre == "contact":
+        _set_contact_tyres(spec, name, lay, v, loads, g)
+        return
     k, b = _tyre(name, v)
     _, _, wheel_mass = _masses(name, v)
     for c in lay.corners:
@@ -337,6 +360,42 @@ def _set_tyres(spec, name, lay, v, o, loads, g) -> None:
         tyre.biasprm = np.r_[loads[c] + wheel_mass[c] * g, -k, -b, np.zeros(7)]
         tyre.forcelimited = _ON[bool(o.unilateral_tyre)]
         tyre.forcerange = [0.0, TYRE_FORCE_MAX]
+    damper = spec.actuator("road_damper")
+    if damper is not None:
+        damper.gainprm = np.r_[b, np.zeros(9)]
+
+
+def _set_contact_tyres(spec, name, lay, v, loads, g) -> None:
+    """Contact tier: each pair ``tyre_<c>`` is the tyre spring and damper, each road at its static deflection.
+
+    MuJoCo's soft contact with a constant impedance ``d`` (``solimp`` ``dmin =
+    dmax``, the default class) makes the wheel's acceleration ``(1 - d) a0 +
+    d a_ref``: a spring-damper ``a_ref`` plus a virtual mass ``d/(1 - d)`` on
+    everything else.  With the exact inverse mass (``diagexact``) and direct
+    ``solref = (-K_p/M_w, -B/M_w)``, a wheel of mass ``(1 - d) M_w`` then
+    moves exactly as ``M_w z'' = K_p r + B r' + (other forces)``, the point
+    tyre's law, with ``r`` the penetration, except that it weighs ``(1 - d)
+    M_w g`` (MuJoCo has no negative gravity compensation to restore ``d M_w
+    g``).  The road sits at the static deflection ``(F_static - d M_w g) /
+    K_p``, so the keyframe is at rest.  Bench: the integrator actuator ``road`` keeps the road height as
+    MuJoCo state (force 0) and ``road_damper`` adds ``B_us dz_r`` (a mocap road
+    has no velocity for the contact to see).
+    """
+    k, b = _tyre(name, v)
+    _, _, wheel_mass = _masses(name, v)
+    for c in lay.corners:
+        pair = spec.pair(_n("tyre", c))
+        d = float(pair.solimp[0])
+        if pair.solimp[1] != d:
+            raise SuspensionSimError(f"pair {pair.name!r}: the contact tyre needs a constant impedance "
+                                     f"(solimp dmin = dmax), got {list(pair.solimp[:2])}", key="physics.tyre")
+        pair.solref = [-k / wheel_mass[c], -b / wheel_mass[c]]
+        wheel = spec.body(spec.geom(_n("tyre", c)).parent.name)
+        wheel.mass = (1 - d) * wheel_mass[c]
+        radius = float(spec.geom(_n("tyre", c)).size[0])
+        centre = float(spec.site(_n("road_ref", c)).pos[2])
+        road = spec.body(_n("road", c))
+        road.pos = [road.pos[0], road.pos[1], centre - radius + (loads[c] + wheel.mass * g) / k]
     damper = spec.actuator("road_damper")
     if damper is not None:
         damper.gainprm = np.r_[b, np.zeros(9)]
@@ -380,8 +439,7 @@ def compile_model(model_name: str, values: Mapping[str, float] | None = None,
     m = spec.compile()
     lay, plant = _layout(model_name), get_model(model_name)
     aid = lambda n: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, n)
-    damper = aid("road_damper")
-    roads = tuple((aid(_n("tyre", c)),) + ((damper,) if damper >= 0 else ()) for c in lay.corners)
+    roads = _road_ctrl(m, lay)
     bid = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, _n("road", c)) for c in lay.corners]
     mocap = tuple(int(m.body_mocapid[b]) if b >= 0 else -1 for b in bid)
     key = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_KEY, "equilibrium")
@@ -392,6 +450,14 @@ def compile_model(model_name: str, values: Mapping[str, float] | None = None,
         T=state_map(m, model_name, v), qpos_eq=m.key_qpos[key].copy(), key=key, road_mocap=mocap,
         road_base=np.array([m.body_pos[b] if b >= 0 else np.zeros(3) for b in bid]),
         states=plant.states, disturbances=plant.disturbances, actuators=plant.actuators)
+
+
+def _road_ctrl(m: mujoco.MjModel, lay: _Layout) -> tuple[tuple[int, ...], ...]:
+    """The ctrl indices that take each corner's road input: the tyre (point tier) or the bench's
+    road integrator, and the bench's road damper; none where a contact tyre's road is a mocap body."""
+    aid = lambda n: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, n)
+    extra = tuple(i for i in (aid("road"), aid("road_damper")) if i >= 0)
+    return tuple(tuple(i for i in (aid(_n("tyre", c)),) if i >= 0) + extra for c in lay.corners)
 
 
 def state_map(m: mujoco.MjModel, model_name: str, v: Mapping[str, float]) -> np.ndarray:
@@ -419,8 +485,8 @@ def state_map(m: mujoco.MjModel, model_name: str, v: Mapping[str, float]) -> np.
         zs, zus = P[1], P[0]
         z, za = np.zeros(nv), np.zeros(na)
         road = np.zeros(2 * nv + na)
-        tyre = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, "tyre")
-        road[2 * nv + m.actuator_actadr[tyre]] = -1.0
+        integrator = _road_ctrl(m, lay)[0][0]   # the actuator whose activation is the road height
+        road[2 * nv + m.actuator_actadr[integrator]] = -1.0
         return np.array([np.r_[zs - zus, z, za], np.r_[z, zs, za], np.r_[zus, z, za] + road,
                          np.r_[z, zus, za]])
     Z = np.zeros_like(P)
@@ -442,7 +508,7 @@ class Probes:
     travel_qpos : tuple of int
         qpos address of each suspension travel (wheel relative to body, m).
     tyre_actuator, strut_actuator : tuple of int
-        Actuator ids.
+        Actuator ids (tyre: -1 for a contact tyre, see :func:`tyre_forces`).
     tyre_static : ndarray
         Static tyre load (N) of each corner.
     strut_static : ndarray
@@ -481,15 +547,20 @@ def probes(compiled: CompiledModel) -> Probes:
             body_velocity[i, m.jnt_dofadr[jid("roll")]] = xy[c][1]
         if "pitch" in lay.angles:
             body_velocity[i, m.jnt_dofadr[jid("pitch")]] = -xy[c][0]
-    tyres = tuple(idx[0] for idx in compiled.road_ctrl)
+    point = o.tyre == "point"
+    tyres = tuple(idx[0] if point else -1 for idx in compiled.road_ctrl)
     struts = compiled.actuator_ctrl
+    g = -float(m.opt.gravity[2])
+    static = (np.array([m.actuator_biasprm[t, 0] for t in tyres]) if point else
+              np.array([f + _masses(compiled.name, compiled.values)[2][c] * g
+                        for c, f in _corner_loads(compiled.name, compiled.values, g).items()]))
     limit = lay.travel_limit if o.travel_limit is None else o.travel_limit
     return Probes(
         names=lay.corners, wheel_x=tuple(xy[c][0] for c in lay.corners),
         wheel_y=tuple(xy[c][1] for c in lay.corners), heave_dof=int(m.jnt_dofadr[jid("heave")]),
         travel_qpos=tuple(int(m.jnt_qposadr[jid(_n("travel", c))]) for c in lay.corners),
         tyre_actuator=tyres, strut_actuator=struts,
-        tyre_static=np.array([m.actuator_biasprm[t, 0] for t in tyres]),
+        tyre_static=static,
         strut_static=np.array([m.key_ctrl[compiled.key][a] * m.actuator_gainprm[a, 0] for a in struts]),
         travel_limit=limit if o.travel_limits else None, force_limit=o.actuator_force_limit,
         body_velocity=body_velocity)
@@ -509,10 +580,69 @@ def plant_state(compiled: CompiledModel, data: mujoco.MjData) -> np.ndarray:
 
 def set_controls(compiled: CompiledModel, data: mujoco.MjData,
                  w: Sequence[float], u: Sequence[float]) -> None:
-    """Set ctrl from the plant's disturbance ``w`` and actuator command ``u`` (+ feedforward)."""
+    """Set ctrl from the plant's disturbance ``w`` and actuator command ``u`` (+ feedforward).
+
+    A thesis model's contact tyre takes the road height as the position of
+    its mocap road (moved here); the bench's road velocity stays a ctrl, and
+    :func:`step` moves its road plate.
+    """
     for idx, wi in zip(compiled.road_ctrl, np.asarray(w, float)):
         data.ctrl[list(idx)] = wi
     data.ctrl[list(compiled.actuator_ctrl)] = np.asarray(u, float) + compiled.feedforward
+    if compiled.options.tyre != "point" and not compiled.model.na:
+        for i, wi in enumerate(np.asarray(w, float)):
+            data.mocap_pos[compiled.road_mocap[i]] = compiled.road_base[i] + [0.0, 0.0, wi]
+
+
+def follows_road(compiled: CompiledModel) -> bool:
+    """Whether stepping must move a road surface between physics steps (the bench's contact tyre)."""
+    return compiled.options.tyre != "point" and compiled.model.na > 0
+
+
+def step(compiled: CompiledModel, data: mujoco.MjData, nstep: int = 1) -> None:
+    """``mj_step`` ``nstep`` times; on the bench's contact tier, with its road plate moving.
+
+    The bench's road height is its integrator's activation ``z_r`` (ctrl =
+    road velocity).  Before each physics step the plate is put at ``z_r +
+    h dz_r / 2``, the height at the middle of the step, which the contact
+    then sees for the whole step.
+    """
+    m = compiled.model
+    if not follows_road(compiled):
+        mujoco.mj_step(m, data, nstep=nstep)
+        return
+    integrator = compiled.road_ctrl[0][0]
+    mocap, base = compiled.road_mocap[0], compiled.road_base[0]
+    adr = m.actuator_actadr[integrator]
+    for _ in range(nstep):
+        height = data.act[adr] + 0.5 * m.opt.timestep * data.ctrl[integrator]
+        data.mocap_pos[mocap] = base + [0.0, 0.0, height]
+        mujoco.mj_step(m, data)
+
+
+def tyre_forces(compiled: CompiledModel, data: mujoco.MjData) -> np.ndarray:
+    """Vertical tyre force of each corner (N, >= 0 pushing up; 0 when the wheel is airborne).
+
+    Point tier: the tyre actuator's force.  Contact tier: the normal forces
+    of the contacts of corner ``c``'s tyre geom (plus the bench's road damper).
+    """
+    m = compiled.model
+    if compiled.options.tyre == "point":
+        return np.array([sum(data.actuator_force[i] for i in idx) for idx in compiled.road_ctrl])
+    out = np.zeros(len(compiled.road_mocap))
+    gid = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, _n("tyre", c)) for c in _layout(compiled.name).corners]
+    wrench = np.zeros(6)
+    for j in range(data.ncon):
+        geoms = (data.contact.geom1[j], data.contact.geom2[j])
+        for i, g in enumerate(gid):
+            if g in geoms:   # the normal points from geom1 to geom2; the force pushes them apart
+                mujoco.mj_contactForce(m, data, j, wrench)
+                side = -1.0 if geoms[0] == g else 1.0
+                out[i] += side * wrench[0] * data.contact.frame[j, 2]
+    damper = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, "road_damper")
+    if damper >= 0:
+        out[0] += data.actuator_force[damper]
+    return out
 
 
 def sync_road_visual(compiled: CompiledModel, data: mujoco.MjData) -> None:

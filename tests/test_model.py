@@ -288,13 +288,13 @@ def test_raw_scene_steps_with_noisy_controls_without_warnings(path):
 
 
 @pytest.mark.parametrize("directory", sorted(DIRECTORY_MODEL))
+@pytest.mark.parametrize("tyre", mj.TYRES)
 @pytest.mark.parametrize("scene", [True, False], ids=["scene", "bare"])
-def test_raw_file_is_the_nominal_model_of_parameters_py(directory, scene):
+def test_raw_file_is_the_nominal_model_of_parameters_py(directory, tyre, scene):
     """The XML alone compiles to exactly the model that build_spec makes from parameters.py."""
     name = DIRECTORY_MODEL[directory]
-    path = mj.MJCF_ROOT / directory / ("scene.xml" if scene else f"{directory}.xml")
-    raw = mujoco.MjModel.from_xml_path(str(path))
-    built = mj.compile_model(name, scene=scene).model
+    raw = mujoco.MjModel.from_xml_path(str(mj.model_file(name, tyre, scene)))
+    built = mj.compile_model(name, options=mj.PhysicsOptions(tyre=tyre), scene=scene).model
     assert bitwise_differences(raw, built) == {}
     _, a = noisy_run(raw, 500, seed=1)
     _, b = noisy_run(built, 500, seed=1)
@@ -310,9 +310,9 @@ def test_bitwise_comparison_sees_a_changed_value():
     assert set(bitwise_differences(m, signed)) == {"actuator_biasprm"}
 
 
-@pytest.mark.parametrize("directory", sorted(DIRECTORY_MODEL))
-def test_raw_equilibrium_keyframe_is_at_rest(directory):
-    m = mujoco.MjModel.from_xml_path(str(mj.MJCF_ROOT / directory / "scene.xml"))
+@pytest.mark.parametrize("path", SCENES, ids=lambda p: f"{p.parent.name}/{p.name}")
+def test_raw_equilibrium_keyframe_is_at_rest(path):
+    m = mujoco.MjModel.from_xml_path(str(path))
     d = mujoco.MjData(m)
     mujoco.mj_resetDataKeyframe(m, d, mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_KEY, "equilibrium"))
     q0 = d.qpos.copy()

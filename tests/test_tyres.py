@@ -1,0 +1,113 @@
+"""The contact tyre tier against the point tyre (real MuJoCo, both tiers stepped side by side)."""
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+
+from suspension_sim import model as mj
+from suspension_sim.plants import nominal_values
+
+NAMES = ["thesis-quarter", "thesis-half", "thesis-full", "quanser-bench"]
+
+
+def smooth_run(name: str, tyre: str, integrator: str, timestep: float, amplitude: float = 2e-3,
+               force: float = 20.0, duration: float = 2.0):
+    """Plant states and tyre forces every 1 ms over a long smooth road, struts driven open loop.
+
+    The road is a 1 s raised-cosine bump of ``amplitude`` (m; a different
+    height at each corner; the bench's ctrl is its velocity), the struts
+    add a 1.5 Hz sine of ``force`` (N; 1/50 of it on the bench) to their
+    static force: the linear regime (no lift-off, no bump stop).
+    """
+    cm = mj.compile_model(name, options=mj.PhysicsOptions(tyre=tyre, integrator=integrator, timestep=timestep))
+    d = mujoco.MjData(cm.model)
+    mj.reset_to_equilibrium(cm, d)
+    corners = 1 + 0.3 * np.arange(len(cm.disturbances))
+    scale = 0.02 if name == "quanser-bench" else 1.0
+    nsub = round(1e-3 / timestep)
+    x, f = [], []
+    for k in range(round(duration / 1e-3)):
+        t = k * 1e-3
+        if name == "quanser-bench":      # the derivative of the height below
+            w = amplitude * np.pi * np.sin(2 * np.pi * t) * (t < 1.0)
+        else:
+            w = amplitude * (1 - np.cos(2 * np.pi * min(t, 1.0))) / 2
+        mj.set_controls(cm, d, w * corners, scale * force * np.sin(3 * np.pi * t) * np.ones(len(cm.actuators)))
+        mj.step(cm, d, nsub)
+        x.append(mj.plant_state(cm, d))
+        f.append(mj.tyre_forces(cm, d))
+    return np.array(x), np.array(f)
+
+
+def rel(a, b) -> float:
+    return float(np.abs(a - b).max() / np.abs(b).max())
+
+
+# the bench under implicitfast: test_bench_contact_tier_under_implicitfast_converges
+@pytest.mark.parametrize("name,integrator", [(n, i) for n in NAMES for i in ("RK4", "implicitfast")
+                                             if (n, i) != ("quanser-bench", "implicitfast")])
+def test_contact_tier_equals_point_tier_in_the_linear_regime(name, integrator):
+    x_point, f_point = smooth_run(name, "point", integrator, 2e-4)
+    x_contact, f_contact = smooth_run(name, "contact", integrator, 2e-4)
+    assert rel(x_contact, x_point) <= 1e-4
+    # the contact force also carries d = 1e-4 times the wheel's other forces (the virtual mass)
+    assert rel(f_contact, f_point) <= 2e-4
+
+
+def test_bench_contact_tier_under_implicitfast_converges():
+    """implicitfast integrates the point tyre's damping (an actuator's velocity term) implicitly and
+    the contact's explicitly: two first-order discretizations of one system, which meet as h -> 0."""
+    errors = []
+    for h in (2e-4, 1e-4):
+        errors.append(rel(smooth_run("quanser-bench", "contact", "implicitfast", h)[0],
+                          smooth_run("quanser-bench", "point", "implicitfast", h)[0]))
+    assert errors[0] <= 1e-3
+    assert errors[0] / errors[1] == pytest.approx(2.0, rel=0.05)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_static_tyre_deflection_is_load_over_stiffness(name):
+    cm = mj.compile_model(name, options=mj.PhysicsOptions(tyre="contact"))
+    m, d = cm.model, mujoco.MjData(cm.model)
+    mj.reset_to_equilibrium(cm, d)
+    assert np.abs(d.qacc).max() < 1e-9                      # the keyframe is at rest
+    v = nominal_values(name)
+    g = -m.opt.gravity[2]
+    stiffness = v["k_us"] if name == "quanser-bench" else v["K_p"]
+    load = mj.probes(cm).tyre_static                         # corner load + wheel weight (N)
+    deflection = np.zeros(len(load))
+    for j in range(d.ncon):
+        deflection[[i for i, c in enumerate(mj.LAYOUTS[name].corners)
+                    if d.contact.geom1[j] == m.geom(f"tyre_{c}" if c else "tyre").id]] = -d.contact.dist[j]
+    np.testing.assert_allclose(deflection, load / stiffness, rtol=1e-4)
+    # exactly: the wheel's weight the impedance d takes away
+    wheel = np.array([m.body_mass[m.geom(f"tyre_{c}" if c else "tyre").bodyid[0]] for c in mj.LAYOUTS[name].corners])
+    d_imp = m.pair_solimp[0, 0]
+    np.testing.assert_allclose(deflection, (load - d_imp / (1 - d_imp) * wheel * g) / stiffness, rtol=1e-12)
+    np.testing.assert_allclose(mj.tyre_forces(cm, d), load, rtol=1e-4)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_airborne_wheel_carries_exactly_zero_contact_force(name):
+    cm = mj.compile_model(name, options=mj.PhysicsOptions(tyre="contact"))
+    d = mujoco.MjData(cm.model)
+    mj.reset_to_equilibrium(cm, d)
+    if cm.model.na:          # bench: the road height is the road stage's activation
+        d.act[:] = -1.0
+    mj.set_controls(cm, d, -np.ones(len(cm.disturbances)) * (cm.model.na == 0), np.zeros(len(cm.actuators)))
+    mj.step(cm, d)           # moves the bench's plate to its height
+    mujoco.mj_forward(cm.model, d)
+    assert d.ncon == 0 and (mj.tyre_forces(cm, d) == 0.0).all()
+    mj.step(cm, d, 200)      # the car falls freely
+    assert d.ncon == 0 and (mj.tyre_forces(cm, d) == 0.0).all()
+    assert not (d.efc_type[:d.nefc] == mujoco.mjtConstraint.mjCNSTR_CONTACT_FRICTIONLESS).any()   # bump stops may act
+
+
+def test_contact_tyre_cannot_pull():
+    with pytest.raises(mj.SuspensionSimError, match="only pushes") as info:
+        mj.compile_model("thesis-quarter", options=mj.PhysicsOptions(tyre="contact", unilateral_tyre=False))
+    assert info.value.key == "physics.unilateral_tyre"
+    with pytest.raises(mj.SuspensionSimError, match="unknown tyre") as info:
+        mj.compile_model("thesis-quarter", options=mj.PhysicsOptions(tyre="tread"))
+    assert info.value.key == "physics.tyre"
