@@ -7,15 +7,19 @@ from __future__ import annotations
 import dataclasses
 import json
 import shutil
-import struct
 from pathlib import Path
 
 import numpy as np
 import pytest
+from foxglove_schemas_protobuf.FrameTransforms_pb2 import FrameTransforms
+from foxglove_schemas_protobuf.Log_pb2 import Log as LogMessage
+from foxglove_schemas_protobuf.SceneEntityDeletion_pb2 import SceneEntityDeletion
+from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
+from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 from mcap.reader import make_reader
 
 from scenario_files import lift_off
-from suspension_sim import metrics
+from suspension_sim import metrics, scene
 from suspension_sim.cli import main
 from suspension_sim.errors import SuspensionSimError
 from suspension_sim.log import FORMAT_VERSION, LogWriter, read_log, slug, write_run
@@ -68,6 +72,20 @@ def test_round_trip_arrays_metrics_metadata_attachments(case):
     assert log.slugs == ["nominal", "vertex_01", "vertex_02"]
 
 
+def _messages(path, topic):
+    with open(path, "rb") as f:
+        return list(make_reader(f).iter_messages(topics=[topic]))
+
+
+def _signals_class(schema_data: bytes):
+    """The Signals message class from the log's FileDescriptorSet, by google.protobuf (not our packer)."""
+    fds = descriptor_pb2.FileDescriptorSet.FromString(schema_data)
+    pool = descriptor_pool.DescriptorPool()
+    for f in fds.file:
+        pool.Add(f)
+    return message_factory.GetMessageClass(pool.FindMessageTypeByName("suspension_sim.Signals"))
+
+
 def test_timestamps_are_simulation_time_and_mcap_validates(case):
     _, _, tr, _, out = case
     N = tr.command.shape[1]
@@ -82,88 +100,90 @@ def test_timestamps_are_simulation_time_and_mcap_validates(case):
         assert schemas == {"suspension_sim.Signals", "foxglove.FrameTransforms", "foxglove.SceneUpdate",
                            "foxglove.Log"}
         for c in summary.channels.values():
-            protobuf = c.topic.endswith("/signals")
-            assert summary.schemas[c.schema_id].encoding == ("protobuf" if protobuf else "jsonschema")
-            assert c.message_encoding == ("protobuf" if protobuf else "json")
+            assert summary.schemas[c.schema_id].encoding == "protobuf" and c.message_encoding == "protobuf"
+        official = {"foxglove.FrameTransforms": FrameTransforms, "foxglove.SceneUpdate": SceneUpdate,
+                    "foxglove.Log": LogMessage}
+        for s in summary.schemas.values():   # the schemas are Foxglove's own, as published
+            if s.name in official:
+                fds = descriptor_pb2.FileDescriptorSet.FromString(s.data)
+                mine = {f.name: f for f in fds.file}
+                ref = descriptor_pb2.FileDescriptorProto()
+                official[s.name].DESCRIPTOR.file.CopyToProto(ref)
+                assert mine[ref.name] == ref
         times, scene_times, count = [], [], 0
+        signals = _signals_class(summary.schemas[topics["/sim/nominal/signals"].schema_id].data)
         for schema, channel, message in reader.iter_messages(log_time_order=False):
             count += 1
             assert message.log_time == message.publish_time
-            if channel.topic.endswith("/signals"):
-                if channel.topic == "/sim/nominal/signals":
-                    times.append(message.log_time)
-                    t = _decode(schema.data, message.data)["t"]
-                    assert t == pytest.approx(message.log_time / 1e9, abs=1e-12)
-                continue
-            body = json.loads(message.data)
-            if channel.topic == "/sim/nominal/tf":
+            if channel.topic == "/sim/nominal/signals":
+                times.append(message.log_time)
+                assert signals.FromString(message.data).t == pytest.approx(message.log_time / 1e9, abs=1e-12)
+            elif channel.topic == "/sim/nominal/tf":
                 scene_times.append(message.log_time)
-                ts = body["transforms"][0]["timestamp"]
-                assert ts["sec"] * 10 ** 9 + ts["nsec"] == message.log_time
+                ts = FrameTransforms.FromString(message.data).transforms[0].timestamp
+                assert ts.seconds * 10 ** 9 + ts.nanos == message.log_time
+            elif channel.topic.endswith("/events"):
+                ts = LogMessage.FromString(message.data).timestamp
+                assert ts.seconds * 10 ** 9 + ts.nanos == message.log_time
         assert count == summary.statistics.message_count
     assert times == [round(k * tr.control_step * 1e9) for k in range(N + 1)]   # 0 ns is t = 0
     assert 1e9 / np.diff(scene_times).max() >= 60.0     # 3D at >= 60 Hz
     assert "/sim/vertex_02/signals" in topics and "/sim/nominal/scene" in topics
 
 
-def _wire(data: bytes) -> list[tuple[int, int, object]]:
-    """A protobuf message as ``(field, wire type, value)``: an independent decoder, to check ours."""
-    out, i = [], 0
-
-    def varint():
-        nonlocal i
-        n = shift = 0
-        while True:
-            b = data[i]
-            i += 1
-            n |= (b & 0x7F) << shift
-            shift += 7
-            if not b & 0x80:
-                return n
-    while i < len(data):
-        key = varint()
-        field, wt = key >> 3, key & 7
-        if wt == 0:
-            out.append((field, wt, varint()))
-        elif wt == 1:
-            out.append((field, wt, struct.unpack("<d", data[i:i + 8])[0]))
-            i += 8
-        elif wt == 2:
-            n = varint()
-            out.append((field, wt, data[i:i + n]))
-            i += n
-        else:
-            raise AssertionError(f"wire type {wt}")
-    return out
-
-
-def _decode(descriptor_set: bytes, message: bytes) -> dict[str, float]:
-    """Decode a Signals message with the field names from its FileDescriptorSet."""
-    (f1, _, file), = _wire(descriptor_set)
-    (msg,) = [v for f, _, v in _wire(file) if f == 4]                    # message_type
-    names = {}
-    for f, _, fd in _wire(msg):
-        if f == 2:                                                          # field
-            d = {n: v for n, _, v in _wire(fd)}
-            assert d[5] == 1 and d[4] == 1                                  # TYPE_DOUBLE, LABEL_OPTIONAL
-            names[d[3]] = d[1].decode()
-    return {names[f]: v for f, wt, v in _wire(message) if wt == 1}
-
-
 def test_signal_fields_are_named_scalars(case):
     _, r, tr, _, out = case
-    with open(out, "rb") as f:
-        messages = list(make_reader(f).iter_messages(topics=["/sim/nominal/signals"]))
+    messages = _messages(out, "/sim/nominal/signals")
     schema, _, message = messages[5]
-    body = _decode(schema.data, message.data)
+    body = _signals_class(schema.data).FromString(message.data)
+    names = {f.name for f in body.DESCRIPTOR.fields}
     for name in ("y_c", "y_s", "dy_c", "road", "command_u", "strut_force_u", "tyre_force", "travel",
                  "body_acc", "lift_off", "qpos_0", "rate_limited_u"):
-        assert name in body, name
-    assert body["y_c"] == tr.x[0, 5, 1] and body["strut_force_u"] == tr.strut_force[0, 5, 0]
+        assert name in names, name
+    assert body.y_c == tr.x[0, 5, 1] and body.strut_force_u == tr.strut_force[0, 5, 0]
     h = probes(r.models[0]).heave_dof
-    assert body["body_acc"] == (tr.qvel[0, 6, h] - tr.qvel[0, 5, h]) / tr.control_step
-    last = _decode(schema.data, messages[-1][2].data)
-    assert last["y_c"] == tr.x[0, -1, 1] and np.isnan(last["strut_force_u"])   # last tick: states only
+    assert body.body_acc == (tr.qvel[0, 6, h] - tr.qvel[0, 5, h]) / tr.control_step
+    last = _signals_class(schema.data).FromString(messages[-1][2].data)
+    assert last.y_c == tr.x[0, -1, 1] and np.isnan(last.strut_force_u)   # last tick: states only
+
+
+def test_scene_shows_force_arrows_the_road_and_airborne_wheels(case):
+    s, r, tr, _, out = case
+    dt = tr.control_step
+    limit = probes(r.models[0]).force_limit
+    assert limit == 1500.0
+    tfs = [(m.log_time, FrameTransforms.FromString(m.data)) for _, _, m in _messages(out, "/sim/nominal/tf")]
+    scenes = [(m.log_time, SceneUpdate.FromString(m.data)) for _, _, m in _messages(out, "/sim/nominal/scene")]
+    assert [t for t, _ in tfs] == [t for t, _ in scenes]
+    lifted = saturated = 0
+    for (t_ns, tf), (_, sc) in zip(tfs, scenes):
+        k = min(round(t_ns / 1e9 / dt), tr.command.shape[1] - 1)
+        assert len(sc.deletions) == 1 and sc.deletions[0].type == SceneEntityDeletion.Type.ALL
+        entities = {e.id: e for e in sc.entities}
+        (arrow,) = entities["nominal/strut_force_u"].arrows
+        force = tr.strut_force[0, k, 0]
+        assert arrow.shaft_length == pytest.approx(scene.ARROW_LENGTH * abs(force) / limit)
+        assert arrow.pose.orientation.y == pytest.approx(-np.sqrt(0.5) if force >= 0 else np.sqrt(0.5))
+        if abs(force) >= limit * (1 - 1e-9):
+            saturated += 1
+            assert (arrow.color.r, arrow.color.g) == (1.0, 0.0)
+        wheel = entities["nominal/wheel"].cylinders[0].color
+        airborne = tr.tyre_force[0, k, 0] <= 0
+        lifted += airborne
+        assert ((wheel.r, wheel.g, wheel.b) == pytest.approx(scene.AIRBORNE[:3])) == airborne
+        # the road under the wheel: the line's point at this tick, moved by the road frame, is at the
+        # road patch's position and the road's height
+        road_frame = {t.child_frame_id: t for t in tf.transforms}["nominal/road"]
+        points = [p for e in sc.entities if e.frame_id == "nominal/road" for line in e.lines for p in line.points]
+        xs = np.array([p.x for p in points]) + road_frame.translation.x
+        x0, t, T = r.models[0].road_base[0][0], k * dt, tr.command.shape[1] * dt
+        v = scene.DISPLAY_SPEED      # a step road has no speed
+        assert xs.min() <= x0 - min(scene.BEHIND, v * t) + 1e-9 and xs.max() >= x0 + min(scene.AHEAD, v * (T - t)) - 1e-9
+        assert xs.min() >= x0 - scene.BEHIND - scene.SEGMENT - 1e-9 and xs.max() <= x0 + scene.AHEAD + scene.SEGMENT
+        order = np.argsort(xs, kind="stable")
+        under = np.interp(x0, xs[order], np.array([p.z for p in points])[order])
+        assert under == pytest.approx(r.models[0].road_base[0][2] + tr.road[k, 0], abs=1e-12)
+    assert lifted and saturated      # the scenario lifts the wheel and saturates the strut
 
 
 def test_events_for_fault_lift_off_and_saturation(case):
@@ -208,7 +228,8 @@ def test_cli_run_writes_the_log_and_inspect_lists_it(tmp_path, capsys):
     assert "0.05 s" in text.splitlines()[0] and "3 simulation(s)" in text.splitlines()[0]
     assert "attachments:" in text and "tiny.toml" in text and "thesis-quarter.xml" in text
     assert "fault: actuator u derated to 50%" in text
-    assert "suspension_sim: format=suspension_sim.log" in text
+    (head,) = [line for line in text.splitlines() if line.startswith("  suspension_sim: ")]
+    assert "format=suspension_sim.log" in head and f"format_version={FORMAT_VERSION}" in head
 
 
 def test_slugs():
@@ -247,7 +268,7 @@ def test_bad_input_is_one_line(case, tmp_path, capsys):
     _one_line_error(["inspect", str(tmp_path / "missing.mcap")], capsys, "missing.mcap", "file not found")
     other = tmp_path / "other.mcap"      # a valid MCAP, not ours
     with LogWriter(other) as w:
-        w.write("/x", 0, b"{}", {"title": "x", "type": "object"})
+        w.write(w.channel("/x", "x", b""), 0, b"")
     _one_line_error(["inspect", str(other)], capsys, str(other), "not a suspension-sim log")
     old = tmp_path / "old.mcap"          # ours, from another format version
     with LogWriter(old) as w:
