@@ -6,6 +6,7 @@ import sys
 from pathlib import Path
 
 from ..campaign import format_summary, load_campaign, progress_bar, run_campaign
+from .. import live
 from ..runner import ENGINES
 from .inputs import resolve
 
@@ -27,6 +28,7 @@ def register(sub) -> None:
                         "mujoco.batch.Batch, or auto (compiled where it applies); default auto")
     p.add_argument("--no-plots", action="store_true", help="skip the plots")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
+    live.add_arguments(p, "finished simulations' results")
     p.set_defaults(run=run)
 
 
@@ -44,8 +46,9 @@ def run(args) -> int:
         f"on {where}")
     for note in campaign.notes:
         say(f"note: {note}")
+    progress = live.campaign_progress(args, out / "results.csv", None if args.quiet else progress_bar())
     outcome = run_campaign(campaign, out, scheduler=args.scheduler, workers=args.workers,
-                           progress=None if args.quiet else progress_bar(), plots=not args.no_plots, say=say,
+                           progress=progress, plots=not args.no_plots, say=say,
                            worst=args.worst, engine=args.engine)
     print(format_summary(outcome.summaries, campaign))
     print(f"{outcome.ran} simulation(s) run, {outcome.skipped} resumed, {outcome.seconds:.1f} s; "

@@ -6,7 +6,7 @@ import sys
 import time
 from pathlib import Path
 
-from .. import metrics
+from .. import live, metrics
 from ..log import write_failure, write_run
 from ..model import probes
 from ..runner import ENGINES, run_batch
@@ -25,6 +25,7 @@ def register(sub) -> None:
                    help="who steps the simulations: the C loop for folded static laws, numpy on "
                         "mujoco.batch.Batch, or auto (compiled where it applies); default auto")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
+    live.add_arguments(p)
     p.set_defaults(run=run)
 
 
@@ -58,6 +59,7 @@ def run(args) -> int:
     start = time.perf_counter()
     write_run(output, scenario, r, tr, table)
     print(f"wrote {output} (logging {time.perf_counter() - start:.2f} s)")
+    live.serve_run(args, scenario, r, tr, table)
     if args.json:
         out = Path(args.json)
         try:
