@@ -274,3 +274,21 @@ def test_bad_input_is_one_line(case, tmp_path, capsys):
     with LogWriter(old) as w:
         w.metadata("suspension_sim", {"format": "suspension_sim.log", "format_version": "0"})
     _one_line_error(["inspect", str(old)], capsys, str(old), "format version 0")
+
+
+def test_the_shipped_layout_shows_this_logs_topics(case):
+    _, _, _, _, out = case
+    log = read_log(out, signals=False)
+    fields = set(json.loads(log.metadata["run"]["signal_fields"]))
+    layout = json.loads((REPO / "layouts" / "suspension_sim.foxglove.json").read_text())
+    panels = layout["configById"]
+    for name, cfg in panels.items():
+        if name.startswith("Plot!"):
+            topics = {p["value"].split(".", 1)[0] for p in cfg["paths"]}
+            assert topics <= set(log.topics), name
+            assert any(p["value"].split(".", 1)[1] in fields for p in cfg["paths"]), name   # one line per model
+    assert set(panels["3D!car"]["topics"]) == {"/sim/nominal/scene", "/sim/nominal/tf"} <= set(log.topics)
+    tf = FrameTransforms.FromString(_messages(out, "/sim/nominal/tf")[0][2].data)
+    assert panels["3D!car"]["followTf"] in {t.child_frame_id for t in tf.transforms}
+    assert panels["RosOut!events"]["topicToRender"] in log.topics
+    assert "Plot!force" in json.dumps(layout["layout"])
