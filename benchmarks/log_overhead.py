@@ -1,11 +1,24 @@
-"""What MCAP logging adds to a run's wall time (target: <= 25%).
+"""What MCAP logging adds to a run's wall time (target: <= 25%), and the official writers compared.
 
-    python benchmarks/log_overhead.py [SCENARIO ...]
+    python benchmarks/log_overhead.py [SCENARIO ...] [--repeat N]
 
 For each scenario (default: the paper's 15 s bench experiment and the full
-car's ±50% bump, 17 simulations), the wall time of the run itself and of
-``log.write_run`` on its result, measured in the same process, best of
-``--repeat``.
+car's ±50% bump, 17 simulations), in the same process, best of ``--repeat``:
+
+* ``run``: the run itself (``scenario.run``);
+* ``log``: ``log.write_run`` on its result, as shipped: ``foxglove.*``
+  messages built with ``foxglove-schemas-protobuf``, written through
+  ``foxglove-sdk`` (``open_mcap``, raw protobuf channels);
+* ``mcap``: the same messages written with the ``mcap`` package's
+  ``Writer`` (its public ``add_message``), LZ4 chunks as above;
+* ``sdk-typed``: the SDK's typed path: every ``foxglove.*`` message built as
+  a ``foxglove.messages`` object and logged on the SDK's typed channels
+  (``FrameTransformsChannel``, ``SceneUpdateChannel``, ``LogChannel``); the
+  signals, which have no typed channel, on a raw one.  The objects are built
+  from the same values (trees of constructor arguments prepared untimed), so
+  the time is the SDK's construction, encoding and writing.
+
+Every variant writes the whole file (metadata and attachments included).
 """
 from __future__ import annotations
 
@@ -14,8 +27,17 @@ import tempfile
 import time
 from pathlib import Path
 
+import foxglove
+import foxglove.messages as fm
+from foxglove.channels import FrameTransformsChannel, LogChannel, SceneUpdateChannel
+from foxglove.mcap import MCAPCompression, MCAPWriteOptions
+from foxglove_schemas_protobuf.FrameTransforms_pb2 import FrameTransforms
+from foxglove_schemas_protobuf.Log_pb2 import Log
+from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
+from mcap.writer import CompressionType, Writer
+
 from suspension_sim import metrics
-from suspension_sim.log import write_run
+from suspension_sim.log import record, write_run
 from suspension_sim.model import probes
 from suspension_sim.scenario import load_scenario, run
 
@@ -23,15 +45,97 @@ ROOT = Path(__file__).resolve().parent.parent
 DEFAULT = ("scenarios/bench_sof_15s.toml", "scenarios/full_bump_50.toml")
 
 
+def write_with_mcap(path: Path, rec) -> None:
+    """The recording through ``mcap.writer.Writer`` (public API)."""
+    with open(path, "wb") as f:
+        w = Writer(f, compression=CompressionType.LZ4, chunk_size=4 << 20)
+        w.start(profile="", library="suspension_sim benchmark")
+        schemas: dict[str, int] = {}
+        channels = []
+        for t in rec.topics:
+            if t.schema_name not in schemas:
+                schemas[t.schema_name] = w.register_schema(t.schema_name, "protobuf", t.schema)
+            channels.append(w.register_channel(t.topic, "protobuf", schemas[t.schema_name]))
+        for _, batch in rec.batches():
+            for index, time_ns, data in batch:
+                w.add_message(channels[index], log_time=time_ns, data=data, publish_time=time_ns)
+        for name, data in rec.metadata:
+            w.add_metadata(name, data)
+        for name, media_type, data in rec.attachments:
+            w.add_attachment(0, 0, name, media_type, data)
+        w.finish()
+
+
+# ---------------------------------------------------------------- the SDK's typed messages
+
+_ENUMS = {("SceneEntityDeletion", "type"): fm.SceneEntityDeletionType,
+          ("LinePrimitive", "type"): fm.LinePrimitiveLineType, ("Log", "level"): fm.LogLevel}
+_PROTO = {"foxglove.FrameTransforms": FrameTransforms, "foxglove.SceneUpdate": SceneUpdate, "foxglove.Log": Log}
+_TYPED = {"foxglove.FrameTransforms": FrameTransformsChannel, "foxglove.SceneUpdate": SceneUpdateChannel,
+          "foxglove.Log": LogChannel}
+
+
+def _tree(msg):
+    """``(foxglove.messages class, constructor arguments)`` of a protobuf message, recursively."""
+    name = msg.DESCRIPTOR.name
+    if name in ("Timestamp", "Duration"):
+        return getattr(fm, name), {"sec": msg.seconds, "nsec": msg.nanos}
+    kwargs = {}
+    for fd, value in msg.ListFields():
+        if fd.message_type is not None:
+            kwargs[fd.name] = [_tree(v) for v in value] if fd.is_repeated else _tree(value)
+        elif fd.enum_type is not None:
+            enum = _ENUMS[(name, fd.name)]
+            kwargs[fd.name] = next(m for m in vars(enum).values() if isinstance(m, enum) and m.value == value)
+        else:
+            kwargs[fd.name] = list(value) if fd.is_repeated else value
+    return getattr(fm, name), kwargs
+
+
+def _make(node):
+    cls, kwargs = node
+    return cls(**{k: ([_make(x) for x in v] if isinstance(v, list) and v and isinstance(v[0], tuple)
+                      else _make(v) if isinstance(v, tuple) else v) for k, v in kwargs.items()})
+
+
+def typed_inputs(rec) -> list:
+    """Per tick: ``[(topic index, time, data or constructor tree)]``, prepared untimed."""
+    out = []
+    for _, batch in rec.batches():
+        out.append([(i, t, _tree(_PROTO[rec.topics[i].schema_name].FromString(d))
+                     if rec.topics[i].schema_name in _PROTO else d) for i, t, d in batch])
+    return out
+
+
+def write_with_sdk_typed(path: Path, rec, ticks: list) -> None:
+    ctx = foxglove.Context()
+    options = MCAPWriteOptions(compression=MCAPCompression.Lz4, chunk_size=4 << 20, profile="")
+    with foxglove.open_mcap(path, allow_overwrite=True, context=ctx, writer_options=options) as w:
+        channels = [_TYPED[t.schema_name](t.topic, context=ctx) if t.schema_name in _TYPED else
+                    foxglove.Channel(t.topic, schema=foxglove.Schema(name=t.schema_name, encoding="protobuf",
+                                                                      data=t.schema),
+                                     message_encoding="protobuf", context=ctx) for t in rec.topics]
+        for batch in ticks:
+            for index, time_ns, item in batch:
+                channels[index].log(item if isinstance(item, bytes) else _make(item), log_time=time_ns)
+        for name, data in rec.metadata:
+            w.write_metadata(name, data)
+        for name, media_type, data in rec.attachments:
+            w.attach(log_time=0, create_time=0, name=name, media_type=media_type, data=data)
+    for ch in channels:
+        ch.close()
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("scenarios", nargs="*", default=[str(ROOT / s) for s in DEFAULT])
     p.add_argument("--repeat", type=int, default=2)
     args = p.parse_args()
-    print(f"{'scenario':<24} {'sims':>5} {'run s':>8} {'log s':>8} {'MB':>7} {'log/run':>8}  (target <= 25%)")
+    print(f"{'scenario':<24} {'sims':>5} {'run s':>8} {'log s':>8} {'MB':>7} {'log/run':>8}  (target <= 25%)"
+          f" {'mcap s':>8} {'sdk-typed s':>12}")
     for path in args.scenarios:
         s = load_scenario(path)
-        runs, logs = [], []
+        runs, logs, mcaps, typed = [], [], [], []
         with tempfile.TemporaryDirectory() as tmp:
             out = Path(tmp) / "run.mcap"
             for _ in range(args.repeat):
@@ -42,8 +146,19 @@ def main() -> None:
                 start = time.perf_counter()
                 write_run(out, s, r, tr, table)
                 logs.append(time.perf_counter() - start)
-            size = out.stat().st_size / 1e6
-        print(f"{s.name:<24} {tr.nsim:5d} {min(runs):8.2f} {min(logs):8.2f} {size:7.1f} {min(logs) / min(runs):7.1%}")
+                size = out.stat().st_size / 1e6
+                start = time.perf_counter()
+                write_with_mcap(Path(tmp) / "mcap.mcap", record(s, r, tr, table))
+                mcaps.append(time.perf_counter() - start)
+                start = time.perf_counter()
+                rec = record(s, r, tr, table)   # what every variant computes before its messages
+                setup = time.perf_counter() - start
+                ticks = typed_inputs(rec)
+                start = time.perf_counter()
+                write_with_sdk_typed(Path(tmp) / "typed.mcap", rec, ticks)
+                typed.append(setup + time.perf_counter() - start)
+        print(f"{s.name:<24} {tr.nsim:5d} {min(runs):8.2f} {min(logs):8.2f} {size:7.1f} {min(logs) / min(runs):7.1%}"
+              f"  {min(mcaps):8.2f} {min(typed):12.2f}", flush=True)
 
 
 if __name__ == "__main__":

@@ -52,13 +52,14 @@ def run(args) -> int:
     if progress is not None:
         print(file=sys.stderr)
     table = metrics.compute(tr, [probes(m) for m in r.models])
+    start = time.perf_counter()
+    write_run(output, scenario, r, tr, table)   # before printing: a reader that leaves early costs no log
+    logging = time.perf_counter() - start
     controller = r.controller.name + (f" (bound {r.artifact.bound:.6g})" if r.artifact else "")
     print(f"{scenario.name}: {tr.nsim} simulation(s), controller {controller}, road {r.road.describe().get('kind', '?')}, "
           f"{seconds:.2f} s wall ({tr.engine} engine)")
     print(metrics.format_table(table))
-    start = time.perf_counter()
-    write_run(output, scenario, r, tr, table)
-    print(f"wrote {output} (logging {time.perf_counter() - start:.2f} s)")
+    print(f"wrote {output} (logging {logging:.2f} s)")
     live.serve_run(args, scenario, r, tr, table)
     if args.json:
         out = Path(args.json)
