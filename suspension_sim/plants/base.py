@@ -2,9 +2,12 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Mapping
+from typing import Mapping, Sequence
 
 import numpy as np
+
+from ..errors import SuspensionSimError
+from .outputs import Signal, state_signals
 
 
 @dataclass(frozen=True)
@@ -29,6 +32,10 @@ class Plant:
         not a height).
     passive : bool
         True if built with the passive suspension elements.
+    outputs : tuple of Signal
+        The named signals beyond the states (travel, body velocity and
+        acceleration, wheel velocity, tyre deflection, road per corner);
+        see :mod:`suspension_sim.plants.outputs`.
     """
 
     model: str
@@ -42,7 +49,35 @@ class Plant:
     road_offset: np.ndarray | None
     passive: bool = False
     units: Mapping[str, str] = field(default_factory=dict)
+    outputs: tuple[Signal, ...] = ()
 
     @property
     def n_states(self) -> int:
         return self.A.shape[0]
+
+    def signals(self) -> dict[str, Signal]:
+        """Every named signal, by name: the states, then :attr:`outputs`."""
+        states = state_signals(self.states, self.units, self.B1.shape[1], self.B2.shape[1])
+        return {s.name: s for s in (*states, *self.outputs)}
+
+    def to_statespace(self, outputs: Sequence[str] | None = None):
+        """This plant as a ``control.StateSpace`` with inputs ``[w; u]`` and named outputs.
+
+        Parameters
+        ----------
+        outputs : sequence of str, optional
+            Signal names (see :meth:`signals`); default the states.  These are
+            the names an imported controller measures in the loop.
+        """
+        import control
+
+        known = self.signals()
+        outputs = list(self.states if outputs is None else outputs)
+        unknown = [o for o in outputs if o not in known]
+        if unknown:
+            raise SuspensionSimError(f"unknown signal {unknown[0]!r}; known: {', '.join(known)}")
+        C = np.array([known[o].C for o in outputs]).reshape(len(outputs), self.n_states)
+        D = np.array([np.concatenate([known[o].Dw, known[o].Du]) for o in outputs]).reshape(len(outputs), -1)
+        return control.ss(self.A, np.hstack([self.B1, self.B2]), C, D,
+                          inputs=[*self.disturbances, *self.actuators], outputs=outputs,
+                          states=list(self.states))

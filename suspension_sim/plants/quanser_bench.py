@@ -24,6 +24,7 @@ import numpy as np
 from .base import Plant
 from .family import PlantFamily, weighted_output
 from .multibody import scale_actuators
+from .outputs import Signal
 
 STATES = ("x1", "x2", "x3", "x4")
 DISTURBANCES = ("dz_r",)
@@ -41,8 +42,18 @@ def build(values, passive: bool = True) -> Plant:
     ])
     B1 = np.array([[0.0], [0.0], [-1.0], [Bus / Mus]])
     B2 = np.array([[0.0], [1 / Ms], [0.0], [-1 / Mus]])
-    return Plant("quanser-bench", dict(v), A, B1, scale_actuators(B2, v, ACTUATORS),
-                 STATES, DISTURBANCES, ACTUATORS, road_offset=None, passive=True)
+    B2 = scale_actuators(B2, v, ACTUATORS)
+    return Plant("quanser-bench", dict(v), A, B1, B2, STATES, DISTURBANCES, ACTUATORS, road_offset=None,
+                 passive=True, outputs=_signals(A, B1, B2))
+
+
+def _signals(A, B1, B2) -> tuple[Signal, ...]:
+    """The bench's states are relative (x1 = z_s - z_us, x3 = z_us - z_r); no road height."""
+    e = np.eye(4)
+    w0, u0 = np.zeros(1), np.zeros(1)
+    return (Signal("travel", "m", e[0], w0, u0), Signal("body_vel", "m/s", e[1], w0, u0),
+            Signal("body_acc", "m/s^2", A[1], B1[1], B2[1]), Signal("wheel_vel", "m/s", e[3], w0, u0),
+            Signal("tyre_deflection", "m", -e[2], w0, u0))
 
 
 def performance(values, weights):

@@ -30,6 +30,7 @@ import numpy as np
 from .base import Plant
 from .family import PlantFamily, weighted_output
 from .multibody import Corner, assemble, scale_actuators
+from .outputs import corner_signals
 
 STATES = ("y_de", "y_dd", "y_te", "y_td", "y_c", "theta", "psi",
           "dy_de", "dy_dd", "dy_te", "dy_td", "dy_c", "dtheta", "dpsi")
@@ -55,7 +56,8 @@ def build(values, passive: bool = False) -> Plant:
     track = 2 * v["b_c"]
     A, B1, B2 = assemble(mass, corners, anti_roll=[(0, 1, v["K_bd"], track), (2, 3, v["K_bt"], track)])
     return Plant("thesis-full", dict(v), A, B1, scale_actuators(B2, v, ACTUATORS),
-                 STATES, DISTURBANCES, ACTUATORS, road_offset=None, passive=passive)
+                 STATES, DISTURBANCES, ACTUATORS, road_offset=None, passive=passive,
+                 outputs=tuple(corner_signals(corners, ACTUATORS, A, B1, B2)))
 
 
 def performance(values, weights):

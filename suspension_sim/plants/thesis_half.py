@@ -23,6 +23,7 @@ import numpy as np
 from .base import Plant
 from .family import PlantFamily, weighted_output
 from .multibody import Corner, assemble, scale_actuators
+from .outputs import corner_signals
 
 STATES = ("y_sd", "y_st", "y_c", "psi", "dy_sd", "dy_st", "dy_c", "dpsi")
 DISTURBANCES = ("w_d", "w_t")
@@ -45,7 +46,8 @@ def build(values, passive: bool = False) -> Plant:
     E[2] = [v["l_t"] / L, v["l_d"] / L]
     E[3] = [-1.0 / L, 1.0 / L]
     return Plant("thesis-half", dict(v), A, B1, scale_actuators(B2, v, ACTUATORS),
-                 STATES, DISTURBANCES, ACTUATORS, road_offset=E, passive=passive)
+                 STATES, DISTURBANCES, ACTUATORS, road_offset=E, passive=passive,
+                 outputs=tuple(corner_signals(corners, ACTUATORS, A, B1, B2)))
 
 
 def performance(values, weights):

@@ -15,6 +15,7 @@ import numpy as np
 from .base import Plant
 from .family import PlantFamily, weighted_output
 from .multibody import Corner, assemble, scale_actuators
+from .outputs import corner_signals
 
 STATES = ("y_s", "y_c", "dy_s", "dy_c")
 DISTURBANCES = ("w",)
@@ -28,7 +29,8 @@ def build(values, passive: bool = False) -> Plant:
     A, B1, B2 = assemble(np.diag([v["M_s"], v["M_c"]]), [corner])
     return Plant("thesis-quarter", dict(v), A, B1, scale_actuators(B2, v, ACTUATORS),
                  STATES, DISTURBANCES, ACTUATORS,
-                 road_offset=np.array([[1.0], [1.0], [0.0], [0.0]]), passive=passive)
+                 road_offset=np.array([[1.0], [1.0], [0.0], [0.0]]), passive=passive,
+                 outputs=tuple(corner_signals([corner], [""], A, B1, B2)))
 
 
 def performance(values, weights):

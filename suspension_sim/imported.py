@@ -1,0 +1,406 @@
+"""Controllers designed elsewhere: linear time-invariant, continuous or discrete.
+
+An imported controller is ``xi' = A xi + B y, u = C xi + D y`` (continuous)
+or ``xi[k+1] = A xi[k] + B y[k], u[k] = C xi[k] + D y[k]`` (discrete, sample
+time ``dt``).  Its inputs ``y`` are measured signals chosen by name (see
+:mod:`suspension_sim.plants.outputs`; the same names
+:meth:`Plant.to_statespace` exports), its outputs the model's actuators.
+
+The command's unit and sign are part of the controller, never guessed:
+``unit`` is ``"N"`` or ``"kN"`` and ``sign`` is ``+1`` when a positive command
+pushes the body up and the wheel down (this project's convention) or ``-1``
+when it pulls.  The loop multiplies by ``sign * unit`` once.
+
+It comes from a python-control ``StateSpace`` or ``TransferFunction``
+(:func:`from_control`), from ``.npz`` or MATLAB ``.mat`` files with the
+variables ``A, B, C, D`` (and ``dt``, ``inputs``, ``outputs``, ``unit``,
+``sign``), or from the checked JSON artifact :func:`save` writes, which
+records its source file and SHA-256.
+
+In the loop a continuous controller is discretized at the control rate by
+a zero-order hold on ``y`` (exact for the sampled input the loop gives it);
+a discrete one must have ``dt`` equal to the control step.  A signal that
+depends on the command (``body_acc``) is sampled just before the new
+command, with the held one: the law carries that held command as one more
+state, so the loop stays a linear law.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+from .controllers import Law
+from .errors import SuspensionSimError
+from .lti import zoh
+from .plants.base import Plant
+
+FORMAT = "suspension_sim.lti_controller"
+FORMAT_VERSION = 1
+UNITS = {"N": 1.0, "kN": 1000.0}
+SIGNS = {1: "a positive command pushes the body up and the wheel down",
+         -1: "a positive command pulls the body down and the wheel up"}
+
+
+@dataclass(frozen=True)
+class LTIController:
+    """A linear controller from measured signals to strut commands.
+
+    Attributes
+    ----------
+    A, B, C, D : ndarray
+        The realization; ``A`` may be ``0 x 0`` (a static gain ``D``).
+    dt : float or None
+        Sample time (s) of a discrete controller; None for continuous time.
+    inputs : tuple of str
+        Measured signal names, in the order of ``y``.
+    outputs : tuple of str
+        Actuator names of the model, in the order of ``u``.
+    unit : {"N", "kN"}
+        Unit of the command ``u``.
+    sign : {1, -1}
+        ``+1`` if a positive command pushes the body up (this project's convention).
+    name : str
+    source : dict
+        Where it came from: ``{"kind": "npz" | "mat" | "python-control" | "json", "file", "sha256"}``.
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    dt: float | None
+    inputs: tuple[str, ...]
+    outputs: tuple[str, ...]
+    unit: str = "N"
+    sign: int = 1
+    name: str = "lti"
+    source: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self):
+        _check(self)
+
+    @property
+    def n_states(self) -> int:
+        return self.A.shape[0]
+
+    @property
+    def scale(self) -> float:
+        """Newtons, in this project's sign, per unit of the controller's command."""
+        return self.sign * UNITS[self.unit]
+
+    def to_json(self) -> dict:
+        return {"format": FORMAT, "format_version": FORMAT_VERSION, "name": self.name,
+                "A": self.A.tolist(), "B": self.B.tolist(), "C": self.C.tolist(), "D": self.D.tolist(),
+                "dt": self.dt, "inputs": list(self.inputs), "outputs": list(self.outputs),
+                "unit": self.unit, "sign": self.sign, "sign_means": SIGNS[self.sign],
+                "source": dict(self.source)}
+
+
+def _check(c: LTIController) -> None:
+    where = c.source.get("file")
+    n, ny, nu = c.A.shape[0] if c.A.ndim == 2 else -1, len(c.inputs), len(c.outputs)
+    expected = {"A": (n, n), "B": (n, ny), "C": (nu, n), "D": (nu, ny)}
+    for key, shape in expected.items():
+        M = getattr(c, key)
+        if M.shape != shape:
+            raise SuspensionSimError(f"has shape {M.shape}, expected {shape} for {ny} input(s) "
+                                     f"{list(c.inputs)} and {nu} output(s) {list(c.outputs)}", file=where, key=key)
+        if not np.all(np.isfinite(M)):
+            raise SuspensionSimError("has a non-finite entry", file=where, key=key)
+    if c.dt is not None and not (math.isfinite(c.dt) and c.dt > 0):
+        raise SuspensionSimError(f"must be a finite sample time > 0 (or absent for continuous time), got {c.dt!r}",
+                                 file=where, key="dt")
+    if c.unit not in UNITS:
+        raise SuspensionSimError(f"must be one of {', '.join(map(repr, UNITS))}, got {c.unit!r}", file=where, key="unit")
+    if c.sign not in SIGNS:
+        raise SuspensionSimError(f"must be 1 (positive pushes the body up) or -1, got {c.sign!r}",
+                                 file=where, key="sign")
+    if ny == 0 or nu == 0:
+        raise SuspensionSimError("needs at least one input and one output", file=where, key="inputs")
+    if len(set(c.inputs)) != ny:
+        raise SuspensionSimError(f"names a signal twice: {list(c.inputs)}", file=where, key="inputs")
+
+
+# ---------------------------------------------------------------- sources
+
+def from_control(sys, inputs: Sequence[str] | None = None, outputs: Sequence[str] | None = None,
+                 unit: str = "N", sign: int = 1, name: str = "lti") -> LTIController:
+    """An :class:`LTIController` from a python-control ``StateSpace`` or ``TransferFunction``.
+
+    ``inputs``/``outputs`` default to the system's own signal labels, so a
+    controller designed on :meth:`Plant.to_statespace` keeps its names.
+    A discrete system (``sys.dt`` a number) keeps its sample time; ``dt=True``
+    (unspecified) is an error.
+    """
+    import control
+
+    ss = control.ss(sys)
+    if ss.dt is True:
+        raise SuspensionSimError("a discrete system needs a numeric sample time (dt=True is unspecified)", key="dt")
+    dt = None if not ss.dt else float(ss.dt)
+    inputs = tuple(ss.input_labels if inputs is None else inputs)
+    outputs = tuple(ss.output_labels if outputs is None else outputs)
+    return LTIController(*(np.atleast_2d(np.asarray(M, float)) for M in (ss.A, ss.B, ss.C, ss.D)),
+                         dt=dt, inputs=inputs, outputs=outputs, unit=unit, sign=sign, name=name,
+                         source={"kind": "python-control"})
+
+
+def load(path: str | Path, name: str | None = None) -> LTIController:
+    """Read an imported controller from ``.json`` (see :func:`save`), ``.npz`` or ``.mat``."""
+    path = Path(path)
+    readers = {".json": _read_json, ".npz": _read_npz, ".mat": _read_mat}
+    if path.suffix not in readers:
+        raise SuspensionSimError(f"unknown controller file type {path.suffix!r} (.json, .npz or .mat)", file=str(path))
+    try:
+        raw = path.read_bytes()
+    except FileNotFoundError:
+        raise SuspensionSimError("file not found", file=str(path)) from None
+    except OSError as exc:
+        raise SuspensionSimError(f"cannot read ({exc.strerror})", file=str(path)) from None
+    fields_ = readers[path.suffix](path, raw)
+    source = fields_.pop("source", None) or {"kind": path.suffix[1:], "file": str(path),
+                                             "sha256": hashlib.sha256(raw).hexdigest()}
+    source = dict(source, file=str(path)) if path.suffix == ".json" else source
+    return _build(fields_, name or fields_.pop("name", None) or path.stem, source, str(path))
+
+
+def save(controller: LTIController, path: str | Path) -> Path:
+    """Write the checked JSON artifact atomically (a temporary file renamed into place)."""
+    path = Path(path)
+    body = controller.to_json()
+    body["source"] = {k: v for k, v in body["source"].items()}
+    text = json.dumps(body, indent=1) + "\n"
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+        try:
+            with os.fdopen(fd, "w") as f:
+                f.write(text)
+                f.flush()
+                os.fsync(f.fileno())
+            os.replace(tmp, path)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+    except OSError as exc:
+        raise SuspensionSimError(f"cannot write ({exc.strerror})", file=str(path)) from None
+    return path
+
+
+KEYS = ("A", "B", "C", "D", "dt", "inputs", "outputs", "unit", "sign", "name")
+
+
+def _build(f: dict, name: str, source: dict, where: str) -> LTIController:
+    unknown = [k for k in f if k not in KEYS]
+    if unknown:
+        raise SuspensionSimError("unknown key", file=where, key=unknown[0])
+    for key in ("D", "inputs", "outputs"):
+        if key not in f:
+            raise SuspensionSimError("missing", file=where, key=key)
+    D = _matrix(f["D"], "D", where)
+    ny, nu = D.shape[1], D.shape[0]
+    A = _matrix(f.get("A", np.zeros((0, 0))), "A", where, empty=(0, 0))
+    B = _matrix(f.get("B", np.zeros((0, ny))), "B", where, empty=(0, ny))
+    C = _matrix(f.get("C", np.zeros((nu, 0))), "C", where, empty=(nu, 0))
+    dt = f.get("dt")
+    if dt is not None:
+        dt = _scalar(dt, "dt", where)
+        dt = None if dt == 0 else dt       # MATLAB's Ts = 0 is continuous time
+    sign = f.get("sign", None)
+    if sign is None:
+        raise SuspensionSimError("missing: 1 if a positive command pushes the body up, -1 if it pulls",
+                                 file=where, key="sign")
+    sign = _scalar(sign, "sign", where)
+    unit = f.get("unit")
+    if unit is None:
+        raise SuspensionSimError("missing: the command's unit, \"N\" or \"kN\"", file=where, key="unit")
+    return LTIController(A, B, C, D, dt, _names(f["inputs"], "inputs", where), _names(f["outputs"], "outputs", where),
+                         unit=str(unit), sign=int(sign) if float(sign) in (1.0, -1.0) else sign, name=name,
+                         source=source)
+
+
+def _matrix(value, key: str, where: str, empty=None) -> np.ndarray:
+    try:
+        M = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise SuspensionSimError(f"must be a numeric matrix, got {str(value)[:40]!r}", file=where, key=key) from None
+    if M.size == 0 and empty is not None:
+        return np.zeros(empty)
+    if M.ndim == 0:
+        M = M.reshape(1, 1)
+    if M.ndim != 2:
+        raise SuspensionSimError(f"must be a matrix (2-D), got {M.ndim}-D", file=where, key=key)
+    return M
+
+
+def _scalar(value, key: str, where: str) -> float:
+    M = _matrix(value, key, where)
+    if M.size != 1:
+        raise SuspensionSimError(f"must be one number, got shape {M.shape}", file=where, key=key)
+    v = float(M.ravel()[0])
+    if not math.isfinite(v):
+        raise SuspensionSimError(f"must be finite, got {v!r}", file=where, key=key)
+    return v
+
+
+def _names(value, key: str, where: str) -> tuple[str, ...]:
+    if isinstance(value, str):
+        value = [value]
+    arr = np.asarray(value, dtype=object).ravel()
+    names = []
+    for v in arr:
+        if isinstance(v, np.ndarray):     # MATLAB cell arrays of char
+            v = v.ravel()[0] if v.size else ""
+        if not isinstance(v, (str, np.str_)):
+            raise SuspensionSimError(f"must be a list of signal names, got {value!r}", file=where, key=key)
+        names.append(str(v).strip())
+    return tuple(names)
+
+
+def _read_json(path: Path, raw: bytes) -> dict:
+    try:
+        data = json.loads(raw.decode("utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise SuspensionSimError(f"not a JSON controller ({exc})", file=str(path)) from None
+    if not isinstance(data, dict) or data.get("format") != FORMAT:
+        raise SuspensionSimError(f"not an imported-controller artifact (format {FORMAT!r})", file=str(path),
+                                 key="format")
+    if data.get("format_version") != FORMAT_VERSION:
+        raise SuspensionSimError(f"format version {data.get('format_version')!r}, this build reads {FORMAT_VERSION}",
+                                 file=str(path), key="format_version")
+    body = {k: v for k, v in data.items() if k not in ("format", "format_version", "sign_means")}
+    source = body.pop("source", {})
+    if not isinstance(source, dict):
+        raise SuspensionSimError("must be a table", file=str(path), key="source")
+    body["source"] = source
+    return body
+
+
+def _read_npz(path: Path, raw: bytes) -> dict:
+    import io
+    import zipfile
+
+    try:
+        with np.load(io.BytesIO(raw), allow_pickle=False) as z:
+            return {k: z[k] for k in z.files}
+    except (ValueError, OSError, zipfile.BadZipFile, EOFError) as exc:
+        raise SuspensionSimError(f"not a readable .npz file ({exc})", file=str(path)) from None
+
+
+def _read_mat(path: Path, raw: bytes) -> dict:
+    import io
+
+    import scipy.io
+
+    try:
+        data = scipy.io.loadmat(io.BytesIO(raw), squeeze_me=False, chars_as_strings=True)
+    except (ValueError, TypeError, OSError, NotImplementedError) as exc:
+        raise SuspensionSimError(f"not a readable MATLAB .mat file ({exc})", file=str(path)) from None
+    out = {k: v for k, v in data.items() if not k.startswith("__")}
+    for key in ("unit", "name"):
+        if key in out:
+            out[key] = _names(out[key], key, str(path))[0]
+    return out
+
+
+# ---------------------------------------------------------------- in the loop
+
+@dataclass(frozen=True)
+class ImportedLaw:
+    """An :class:`LTIController` wired to one model's signals: a loop controller.
+
+    ``plant`` gives the signal maps (nominal values); the loop's state is the
+    plant's state.
+    """
+
+    controller: LTIController
+    plant: Plant
+
+    @property
+    def name(self) -> str:
+        return self.controller.name
+
+    def law(self, n_states: int, control_step: float) -> Law:
+        M, W, G = measurement(self.controller, self.plant)
+        Ad, Bd, Cd, Dd = discrete(self.controller, control_step)
+        s = self.controller.scale
+        if not np.any(G):
+            return Law(M, W if np.any(W) else None, s * Dd, Ad, Bd, s * Cd)
+        # y[k] = M x + W w + G u[k-1]: carry u[k-1] as a state z = [xi; u_prev]
+        nu = Dd.shape[0]
+        A2 = np.block([[Ad, Bd @ G], [s * Cd, s * Dd @ G]])
+        B2 = np.vstack([Bd, s * Dd])
+        C2 = np.hstack([s * Cd, s * Dd @ G])
+        assert A2.shape[0] == Ad.shape[0] + nu
+        return Law(M, W if np.any(W) else None, s * Dd, A2, B2, C2)
+
+
+def measurement(c: LTIController, plant: Plant) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(M, W, G)``: ``y = M x + W w + G u`` for the controller's inputs on ``plant``."""
+    known = plant.signals()
+    unknown = [s for s in c.inputs if s not in known]
+    if unknown:
+        raise SuspensionSimError(f"unknown signal {unknown[0]!r} for {plant.model}; measurable: "
+                                 f"{', '.join(known)}", file=c.source.get("file"), key="inputs")
+    if tuple(c.outputs) != tuple(plant.actuators):
+        raise SuspensionSimError(f"outputs {list(c.outputs)} must be {plant.model}'s actuators "
+                                 f"{list(plant.actuators)}, in that order", file=c.source.get("file"), key="outputs")
+    rows = [known[s] for s in c.inputs]
+    return (np.array([r.C for r in rows]).reshape(len(rows), plant.n_states),
+            np.array([r.Dw for r in rows]).reshape(len(rows), -1),
+            np.array([r.Du for r in rows]).reshape(len(rows), -1))
+
+
+def discrete(c: LTIController, control_step: float) -> tuple[np.ndarray, ...]:
+    """The controller at the control rate: ZOH of a continuous one, or a discrete one as it is."""
+    if c.dt is None:
+        if c.n_states == 0:
+            return c.A, c.B, c.C, c.D
+        Ad, Bd = zoh(c.A, c.B, control_step)
+        return Ad, Bd, c.C, c.D
+    if abs(c.dt - control_step) > 1e-9 * control_step:
+        raise SuspensionSimError(f"the controller's sample time {c.dt:g} s differs from the control step "
+                                 f"{control_step:g} s: set timing.control_step = {c.dt:g}",
+                                 file=c.source.get("file"), key="dt")
+    return c.A, c.B, c.C, c.D
+
+
+def closed_loop_radius(c: LTIController, plant: Plant, control_step: float, lag: float | None = None,
+                       delay: bool = False) -> float:
+    """Spectral radius of the sampled-data loop of ``c`` with the linear ``plant`` (road still).
+
+    The plant, with the actuators' first-order ``lag`` (s) where the physics
+    has one, is discretized by ZOH at the control step; the controller is
+    as the loop runs it (:meth:`ImportedLaw.law`), its command applied at
+    the sample or, with ``delay``, one sample late.  Below 1: asymptotically
+    stable.
+    """
+    law = ImportedLaw(c, plant).law(plant.n_states, control_step)
+    n, nu = plant.n_states, plant.B2.shape[1]
+    A, B, Cx = plant.A, plant.B2, np.eye(n)
+    if lag is not None:   # force f' = (u - f) / lag: one more state per actuator
+        A = np.block([[A, B], [np.zeros((nu, n)), -np.eye(nu) / lag]])
+        B = np.vstack([np.zeros((n, nu)), np.eye(nu) / lag])
+        Cx = np.hstack([Cx, np.zeros((n, nu))])
+    Ap, Bp = zoh(A, B, control_step)
+    npl = Ap.shape[0]
+    nz = 0 if law.A is None else law.A.shape[0]
+    Az = law.A if nz else np.zeros((0, 0))
+    Bz = law.B if nz else np.zeros((0, law.M.shape[0]))
+    Cz = law.C if nz else np.zeros((nu, 0))
+    My = law.M @ Cx                     # y = M x of the plant's own states
+    if not delay:
+        Acl = np.block([[Ap + Bp @ law.D @ My, Bp @ Cz], [Bz @ My, Az]])
+    else:
+        Acl = np.block([[Ap, np.zeros((npl, nz)), Bp],
+                        [Bz @ My, Az, np.zeros((nz, nu))],
+                        [law.D @ My, Cz, np.zeros((nu, nu))]])
+    return float(np.max(np.abs(np.linalg.eigvals(Acl))))
