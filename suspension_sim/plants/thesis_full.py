@@ -55,7 +55,8 @@ def build(values, passive: bool = False) -> Plant:
     mass = np.diag([v["M_de"], v["M_dd"], v["M_te"], v["M_td"], v["M_c"], v["I_zz"], v["I_xx"]])
     track = 2 * v["b_c"]
     A, B1, B2 = assemble(mass, corners, anti_roll=[(0, 1, v["K_bd"], track), (2, 3, v["K_bt"], track)])
-    return Plant("thesis-full", dict(v), A, B1, scale_actuators(B2, v, ACTUATORS),
+    B2 = scale_actuators(B2, v, ACTUATORS)
+    return Plant("thesis-full", dict(v), A, B1, B2,
                  STATES, DISTURBANCES, ACTUATORS, road_offset=None, passive=passive,
                  outputs=tuple(corner_signals(corners, ACTUATORS, A, B1, B2)))
 

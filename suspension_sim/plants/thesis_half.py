@@ -45,7 +45,8 @@ def build(values, passive: bool = False) -> Plant:
     E[0, 0] = E[1, 1] = 1.0
     E[2] = [v["l_t"] / L, v["l_d"] / L]
     E[3] = [-1.0 / L, 1.0 / L]
-    return Plant("thesis-half", dict(v), A, B1, scale_actuators(B2, v, ACTUATORS),
+    B2 = scale_actuators(B2, v, ACTUATORS)
+    return Plant("thesis-half", dict(v), A, B1, B2,
                  STATES, DISTURBANCES, ACTUATORS, road_offset=E, passive=passive,
                  outputs=tuple(corner_signals(corners, ACTUATORS, A, B1, B2)))
 

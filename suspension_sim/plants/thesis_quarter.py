@@ -27,7 +27,8 @@ def build(values, passive: bool = False) -> Plant:
     corner = Corner(wheel=0, body=np.array([0.0, 1.0]), k_p=v["K_p"],
                     k_s=v["K_s"] if passive else 0.0, c_s=v["C_s"] if passive else 0.0)
     A, B1, B2 = assemble(np.diag([v["M_s"], v["M_c"]]), [corner])
-    return Plant("thesis-quarter", dict(v), A, B1, scale_actuators(B2, v, ACTUATORS),
+    B2 = scale_actuators(B2, v, ACTUATORS)
+    return Plant("thesis-quarter", dict(v), A, B1, B2,
                  STATES, DISTURBANCES, ACTUATORS,
                  road_offset=np.array([[1.0], [1.0], [0.0], [0.0]]), passive=passive,
                  outputs=tuple(corner_signals([corner], [""], A, B1, B2)))
