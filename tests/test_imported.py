@@ -254,3 +254,45 @@ def test_files_missing_unit_or_sign_or_malformed_are_errors(tmp_path):
                                      '"D": "abc", "inputs": ["travel"], "outputs": ["u"], "unit": "N", "sign": 1}')
     with pytest.raises(SuspensionSimError, match="D: must be a numeric matrix"):
         imported.load(tmp_path / "k.json")
+
+
+def _cli(argv, capsys):
+    from suspension_sim.cli import main
+    code = main(argv)
+    return code, capsys.readouterr()
+
+
+@pytest.mark.parametrize("fields, message", [
+    (dict(D=np.ones((1, 3))), r"D: has shape \(1, 3\), expected \(1, 2\)"),
+    (dict(D=np.array([[np.nan, 1.0]])), "D: has a non-finite entry"),
+    (dict(inputs=np.array(["travel", "yaw_rate"])), "unknown signal 'yaw_rate' for quanser-bench"),
+    (dict(unit="lbf"), "unit: must be one of 'N', 'kN'"),
+])
+def test_import_command_rejects_bad_controllers_in_one_line(tmp_path, capsys, fields, message):
+    body = dict(D=np.array([[-2000.0, -80.0]]), inputs=np.array(["travel", "body_vel"]), outputs=np.array(["F_c"]),
+                unit="N", sign=1)
+    body.update(fields)
+    np.savez(tmp_path / "k.npz", **body)
+    code, out = _cli(["import", str(tmp_path / "k.npz"), "--model", "quanser-bench", "-o", str(tmp_path / "k.json")],
+                     capsys)
+    assert code == 2 and not (tmp_path / "k.json").exists()
+    lines = out.err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: ") and __import__("re").search(message, lines[0])
+
+
+def test_import_command_writes_a_checked_artifact_and_flags_an_unstable_loop(tmp_path, capsys):
+    np.savez(tmp_path / "k.npz", D=np.array([[-2000.0, -80.0]]), inputs=np.array(["travel", "body_vel"]),
+             outputs=np.array(["F_c"]), unit="N", sign=1)
+    code, out = _cli(["import", str(tmp_path / "k.npz"), "--model", "quanser-bench", "-o", str(tmp_path / "k.json")],
+                     capsys)
+    assert code == 0 and "(stable)" in out.out
+    art = imported.load(tmp_path / "k.json")
+    assert art.source["kind"] == "npz" and art.source["file"].endswith("k.npz")
+    np.savez(tmp_path / "bad.npz", D=np.array([[2e5, 0.0]]), inputs=np.array(["travel", "body_vel"]),
+             outputs=np.array(["F_c"]), unit="N", sign=1)          # positive travel feedback: unstable
+    code, out = _cli(["import", str(tmp_path / "bad.npz"), "--model", "quanser-bench", "-o", str(tmp_path / "b.json")],
+                     capsys)
+    assert code == 0 and "UNSTABLE" in out.out and out.err.startswith("warning: the closed loop is unstable")
+    code, out = _cli(["import", str(tmp_path / "bad.npz"), "--model", "quanser-bench", "--strict",
+                      "-o", str(tmp_path / "b2.json")], capsys)
+    assert code == 2 and not (tmp_path / "b2.json").exists()

@@ -11,13 +11,14 @@ import sys
 
 from .. import __version__
 from ..errors import SuspensionSimError
-from . import campaign, inspect, linearity, replay, report, reproduce, run, synth
+from . import campaign, import_controller, inspect, linearity, replay, report, reproduce, run, synth
 
 DESCRIPTION = """\
 Active-suspension controllers designed with LMIs, run closed loop in MuJoCo physics.
 
 The workflow:
   synth SPEC        design a controller from a spec and verify it (writes an artifact)
+  import FILE       or bring your own (.npz, .mat): checked against a model's signals
   run SCENARIO      simulate it at nominal and every polytope vertex (writes an MCAP log)
   inspect | replay | report LOG
                     read a log, re-simulate it bit for bit, or draw its figures
@@ -28,7 +29,7 @@ Shipped specs, scenarios and campaigns run by name from any folder, e.g.
   suspension-sim run bench_sof_15s
 Logs open in Foxglove with the shipped layout (layouts/suspension_sim.foxglove.json)."""
 
-SUBCOMMANDS = (synth, reproduce, run, linearity, inspect, campaign, replay, report)
+SUBCOMMANDS = (synth, import_controller, reproduce, run, linearity, inspect, campaign, replay, report)
 
 
 def parser() -> argparse.ArgumentParser:
@@ -43,6 +44,7 @@ def parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
+    stdout, sys.stdout = sys.stdout, _ReaderMayLeave(sys.stdout)
     try:
         return args.run(args)
     except SuspensionSimError as exc:
@@ -51,9 +53,40 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("error: interrupted", file=sys.stderr)
         return 130
-    except BrokenPipeError:   # `suspension-sim ... | head`: the reader left, which is not an error
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())   # nothing more to flush at exit
-        return 0
+    finally:
+        sys.stdout.flush()      # here, where a reader that left is not an error
+        sys.stdout = stdout
+
+
+class _ReaderMayLeave:
+    """stdout for ``suspension-sim ... | head``: when the reader leaves, the rest of the
+    output goes to the null device and the command still finishes its work (writes its log).
+
+    Unbuffered output (``PYTHONUNBUFFERED``) meets the closed pipe at the next print, which
+    must not end the run before its files are written.
+    """
+
+    def __init__(self, stream):
+        self._stream = stream
+
+    def write(self, text: str) -> int:
+        try:
+            return self._stream.write(text)
+        except BrokenPipeError:
+            self._to_null()
+            return len(text)
+
+    def flush(self) -> None:
+        try:
+            self._stream.flush()
+        except BrokenPipeError:
+            self._to_null()
+
+    def _to_null(self) -> None:
+        os.dup2(os.open(os.devnull, os.O_WRONLY), self._stream.fileno())
+
+    def __getattr__(self, name):
+        return getattr(self._stream, name)
 
 
 if __name__ == "__main__":
