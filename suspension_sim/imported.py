@@ -104,8 +104,12 @@ class LTIController:
                 "source": dict(self.source)}
 
 
+def _where(c: LTIController) -> str | None:
+    return c.source.get("artifact") or c.source.get("file")
+
+
 def _check(c: LTIController) -> None:
-    where = c.source.get("file")
+    where = _where(c)
     n, ny, nu = c.A.shape[0] if c.A.ndim == 2 else -1, len(c.inputs), len(c.outputs)
     expected = {"A": (n, n), "B": (n, ny), "C": (nu, n), "D": (nu, ny)}
     for key, shape in expected.items():
@@ -168,7 +172,8 @@ def load(path: str | Path, name: str | None = None) -> LTIController:
     fields_ = readers[path.suffix](path, raw)
     source = fields_.pop("source", None) or {"kind": path.suffix[1:], "file": str(path),
                                              "sha256": hashlib.sha256(raw).hexdigest()}
-    source = dict(source, file=str(path)) if path.suffix == ".json" else source
+    if path.suffix == ".json":     # keep the original source; say where this copy was read
+        source = dict(source, artifact=str(path))
     return _build(fields_, name or fields_.pop("name", None) or path.stem, source, str(path))
 
 
@@ -176,7 +181,7 @@ def save(controller: LTIController, path: str | Path) -> Path:
     """Write the checked JSON artifact atomically (a temporary file renamed into place)."""
     path = Path(path)
     body = controller.to_json()
-    body["source"] = {k: v for k, v in body["source"].items()}
+    body["source"] = {k: v for k, v in body["source"].items() if k != "artifact"}
     text = json.dumps(body, indent=1) + "\n"
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -205,8 +210,9 @@ def _build(f: dict, name: str, source: dict, where: str) -> LTIController:
     for key in ("D", "inputs", "outputs"):
         if key not in f:
             raise SuspensionSimError("missing", file=where, key=key)
+    inputs, outputs = _names(f["inputs"], "inputs", where), _names(f["outputs"], "outputs", where)
     D = _matrix(f["D"], "D", where)
-    ny, nu = D.shape[1], D.shape[0]
+    ny, nu = len(inputs), len(outputs)
     A = _matrix(f.get("A", np.zeros((0, 0))), "A", where, empty=(0, 0))
     B = _matrix(f.get("B", np.zeros((0, ny))), "B", where, empty=(0, ny))
     C = _matrix(f.get("C", np.zeros((nu, 0))), "C", where, empty=(nu, 0))
@@ -222,7 +228,7 @@ def _build(f: dict, name: str, source: dict, where: str) -> LTIController:
     unit = f.get("unit")
     if unit is None:
         raise SuspensionSimError("missing: the command's unit, \"N\" or \"kN\"", file=where, key="unit")
-    return LTIController(A, B, C, D, dt, _names(f["inputs"], "inputs", where), _names(f["outputs"], "outputs", where),
+    return LTIController(A, B, C, D, dt, inputs, outputs,
                          unit=str(unit), sign=int(sign) if float(sign) in (1.0, -1.0) else sign, name=name,
                          source=source)
 
@@ -349,10 +355,10 @@ def measurement(c: LTIController, plant: Plant) -> tuple[np.ndarray, np.ndarray,
     unknown = [s for s in c.inputs if s not in known]
     if unknown:
         raise SuspensionSimError(f"unknown signal {unknown[0]!r} for {plant.model}; measurable: "
-                                 f"{', '.join(known)}", file=c.source.get("file"), key="inputs")
+                                 f"{', '.join(known)}", file=_where(c), key="inputs")
     if tuple(c.outputs) != tuple(plant.actuators):
         raise SuspensionSimError(f"outputs {list(c.outputs)} must be {plant.model}'s actuators "
-                                 f"{list(plant.actuators)}, in that order", file=c.source.get("file"), key="outputs")
+                                 f"{list(plant.actuators)}, in that order", file=_where(c), key="outputs")
     rows = [known[s] for s in c.inputs]
     return (np.array([r.C for r in rows]).reshape(len(rows), plant.n_states),
             np.array([r.Dw for r in rows]).reshape(len(rows), -1),
@@ -369,7 +375,7 @@ def discrete(c: LTIController, control_step: float) -> tuple[np.ndarray, ...]:
     if abs(c.dt - control_step) > 1e-9 * control_step:
         raise SuspensionSimError(f"the controller's sample time {c.dt:g} s differs from the control step "
                                  f"{control_step:g} s: set timing.control_step = {c.dt:g}",
-                                 file=c.source.get("file"), key="dt")
+                                 file=_where(c), key="dt")
     return c.A, c.B, c.C, c.D
 
 
