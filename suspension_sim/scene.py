@@ -66,21 +66,20 @@ class Scene:
     """The 3D view of simulation ``i`` of a run, frame by frame (see the module docstring)."""
 
     tf: FrameTransforms              # reused: its numbers are overwritten per frame
-    translations: list
-    rotations: list
+    bodies: list                     # (translation, rotation) of each body's transform in tf
     stamps: list
     road_translation: object
-    poses: np.ndarray                # (frames, bodies, 7) position, quaternion (w, x, y, z)
-    ticks: np.ndarray                # control tick of each frame
+    poses: list                      # [frame][body] = [x, y, z, qw, qx, qy, qz]
+    ticks: list                      # control tick of each frame
     dt: float
     speed: float                     # m/s, the road's speed in the view
     deletion: SceneUpdate
     static: bytes                    # the bodies that never change colour
     wheels: list[tuple[bytes, bytes, int]]   # (on the road, airborne, corner) of each wheel body
-    airborne: np.ndarray             # (frames, corners) bool
+    airborne: list                   # [frame][corner] bool
     arrows: SceneUpdate              # reused: one entity per strut
     arrow_prims: list
-    force: np.ndarray                # (frames, struts)
+    force: list                      # [frame][strut] N
     force_scale: float
     force_limit: float | None
     segments: list[tuple[float, float, bytes]]   # (first x, last x, SceneUpdate) of the road line
@@ -90,17 +89,16 @@ class Scene:
         sec, nsec = divmod(time_ns, 1_000_000_000)
         for stamp in self.stamps:
             stamp.seconds, stamp.nanos = sec, nsec
-        p = self.poses[j]
-        for b, (tr, rot) in enumerate(zip(self.translations, self.rotations)):
-            tr.x, tr.y, tr.z = p[b, 0], p[b, 1], p[b, 2]
-            rot.w, rot.x, rot.y, rot.z = p[b, 3], p[b, 4], p[b, 5], p[b, 6]
+        for (tr, rot), p in zip(self.bodies, self.poses[j]):   # Python floats: no numpy scalar per field
+            tr.x, tr.y, tr.z, rot.w, rot.x, rot.y, rot.z = p
         shift = self.speed * self.ticks[j] * self.dt
         self.road_translation.x = -shift
         tf = self.tf.SerializeToString()
         d = self.deletion.deletions[0].timestamp
         d.seconds, d.nanos = sec, nsec
         parts = [self.deletion.SerializeToString(), self.static]
-        parts += [air if self.airborne[j, c] else ground for ground, air, c in self.wheels]
+        airborne = self.airborne[j]
+        parts += [air if airborne[c] else ground for ground, air, c in self.wheels]
         for prim, f in zip(self.arrow_prims, self.force[j]):
             prim.shaft_length = ARROW_LENGTH * min(abs(f) / self.force_scale, 2.0)
             o = _UP if f >= 0 else _DOWN
@@ -136,6 +134,8 @@ def _geometry(update: SceneUpdate, m: mujoco.MjModel, b: int, frame: str, rgba=N
     e.frame_id = e.id = frame
     e.frame_locked = True
     for g in range(m.body_geomadr[b], m.body_geomadr[b] + m.body_geomnum[b]):
+        if m.geom_group[g] >= 3:   # collision geoms (a contact tyre's sphere), hidden as in MuJoCo's viewer
+            continue
         t, s, q, pos = int(m.geom_type[g]), m.geom_size[g], m.geom_quat[g], m.geom_pos[g]
         if t == _BOX:
             prim = e.cubes.add()
@@ -153,7 +153,7 @@ def _geometry(update: SceneUpdate, m: mujoco.MjModel, b: int, frame: str, rgba=N
         prim.pose.position.x, prim.pose.position.y, prim.pose.position.z = (float(v) for v in pos)
         o = prim.pose.orientation
         o.w, o.x, o.y, o.z = (float(v) for v in q)
-        _rgba(prim.color, m.geom_rgba[g] if rgba is None else rgba)
+        _rgba(prim.color, m.geom_rgba[g] if rgba is None else (*rgba[:3], m.geom_rgba[g][3]))
     if not (e.cubes or e.cylinders or e.spheres):
         del update.entities[-1]
         return False
@@ -161,13 +161,28 @@ def _geometry(update: SceneUpdate, m: mujoco.MjModel, b: int, frame: str, rgba=N
 
 
 def _actuated_body(m: mujoco.MjModel, a: int) -> int:
-    """The body an actuator acts on (its joint's, or its site's), -1 if neither."""
+    """The body an actuator acts on (its joint's, or its site's), -1 if neither (or no actuator)."""
+    if a < 0:
+        return -1
     trn, target = int(m.actuator_trntype[a]), m.actuator_trnid[a, 0]
     if trn == int(mujoco.mjtTrn.mjTRN_JOINT):
         return int(m.jnt_bodyid[target])
     if trn == int(mujoco.mjtTrn.mjTRN_SITE):
         return int(m.site_bodyid[target])
     return -1
+
+
+def _tyre_bodies(m: mujoco.MjModel, probes) -> list[int]:
+    """Each corner's wheel body: its tyre actuator's (point tyre), or its tyre geom's (contact tyre,
+    geom ``tyre`` or ``tyre_<corner>``); -1 where there is neither."""
+    out = []
+    for a, corner in zip(probes.tyre_actuator, probes.names):
+        b = _actuated_body(m, a)
+        if b < 0:
+            g = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"tyre_{corner}" if corner else "tyre")
+            b = int(m.geom_bodyid[g]) if g >= 0 else -1
+        out.append(b)
+    return out
 
 
 def body_names(compiled) -> tuple[list[int], list[str]]:
@@ -207,7 +222,7 @@ def build(compiled, probes, tr, i: int, sl: str, ticks: np.ndarray, poses: np.nd
 
     deletion = SceneUpdate()
     deletion.deletions.add().type = SceneEntityDeletion.Type.ALL
-    tyre_bodies = {_actuated_body(m, a): c for c, a in enumerate(probes.tyre_actuator)}
+    tyre_bodies = {b: c for c, b in enumerate(_tyre_bodies(m, probes)) if b >= 0}
     static = SceneUpdate()
     wheels = []
     for b, f in zip(bodies, frames):
@@ -241,11 +256,11 @@ def build(compiled, probes, tr, i: int, sl: str, ticks: np.ndarray, poses: np.nd
     scale = limit or peak or 1.0
 
     segments = _road_segments(compiled, road, tr.control_step, speed, sl)
-    return Scene(tf=tf, translations=translations, rotations=rotations, stamps=stamps,
-                 road_translation=road_translation, poses=poses, ticks=ticks, dt=tr.control_step, speed=speed,
-                 deletion=deletion, static=static.SerializeToString(), wheels=wheels, airborne=airborne,
-                 arrows=arrows, arrow_prims=prims, force=force, force_scale=scale, force_limit=limit,
-                 segments=segments)
+    return Scene(tf=tf, bodies=list(zip(translations, rotations)), stamps=stamps,
+                 road_translation=road_translation, poses=poses.tolist(), ticks=ticks.tolist(), dt=tr.control_step,
+                 speed=speed, deletion=deletion, static=static.SerializeToString(), wheels=wheels,
+                 airborne=airborne.tolist(), arrows=arrows, arrow_prims=prims, force=force.tolist(),
+                 force_scale=scale, force_limit=limit, segments=segments)
 
 
 def _strut_sides(probes) -> list[float]:
@@ -292,11 +307,11 @@ def _road_segments(compiled, road: np.ndarray, dt: float, speed: float, sl: str)
 def _keep(h: np.ndarray, stride: int) -> np.ndarray:
     """Ticks of ``h`` to draw: every ``stride``-th, less those on a straight line between their
     neighbours (a flat road or a ramp is two points), plus every tick where the road jumps."""
-    idx = np.arange(0, len(h), stride)
-    if idx[-1] != len(h) - 1:
-        idx = np.r_[idx, len(h) - 1]
-    jumps = np.flatnonzero(np.abs(np.diff(h)) > 1e-3) if len(h) > 1 else np.array([], int)
-    idx = np.unique(np.r_[idx, jumps, jumps + 1])
+    keep = np.zeros(len(h), bool)
+    keep[::stride] = keep[-1] = True
+    jumps = np.flatnonzero(np.abs(np.diff(h)) > 1e-3)
+    keep[jumps] = keep[jumps + 1] = True
+    idx = np.flatnonzero(keep)
     if len(idx) <= 2:
         return idx
     v = h[idx]
