@@ -21,6 +21,7 @@ theorem) is assembled once as ``A0 + sum_k p_k A_k`` on one sparsity pattern
 """
 from __future__ import annotations
 
+import contextvars
 import ctypes
 import time
 from contextlib import contextmanager
@@ -341,6 +342,24 @@ class ConicSolution:
     attempts: int
 
 
+# -- issue #16 hook: the same data to another backend (cvxopt_backend), for the cross-check ----
+BACKENDS = ("clarabel", "cvxopt")
+_BACKEND = contextvars.ContextVar("conic_backend", default="clarabel")
+
+
+@contextmanager
+def using(backend: str):
+    """Inside, ``solve_data`` hands its data to ``backend`` (``"clarabel"``, the default, or ``"cvxopt"``)."""
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
+    token = _BACKEND.set(backend)
+    try:
+        yield
+    finally:
+        _BACKEND.reset(token)
+# -- end of the issue #16 hook ------------------------------------------------------------------
+
+
 def solve_data(A, b, c, cones, settings=solver.LMI, attempts=solver.EQUILIBRATE_THEN_NOT) -> ConicSolution:
     """Clarabel on ``(A, b, c, cones)`` with ``settings`` (``solver.LMI`` by default) and
     ``solver.DIRECT``, retried over ``attempts`` unless solved or certified infeasible
@@ -349,6 +368,9 @@ def solve_data(A, b, c, cones, settings=solver.LMI, attempts=solver.EQUILIBRATE_
     ``status`` is Clarabel's (``"Solved"``, ``"PrimalInfeasible"``, ...);
     ``x``, ``z``, ``s`` are set only when solved.
     """
+    if _BACKEND.get() == "cvxopt":     # issue #16 hook (see ``using``)
+        from . import cvxopt_backend
+        return cvxopt_backend.solve_data(A, b, c, cones, settings)
     start = time.perf_counter()
     n = A.shape[1]
     P = sp.csc_matrix((n, n))
