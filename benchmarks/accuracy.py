@@ -288,13 +288,39 @@ def throughput(name: str, after: dict[str, float], jobs_max: int | None = None, 
     return out
 
 
+def changes(after: dict[str, float], log=print) -> list[dict]:
+    """Every shipped scenario at ``BEFORE`` and at its model's step in ``after``: the largest
+    relative change of each metric the run prints (over its simulations), ``|new - old| / max(|old|, floor)``."""
+    out = []
+    for model, names in MODELS.items():
+        if model not in after:
+            continue
+        for name in names:
+            case = Case(model, name, *_load(name))
+            old, _ = run_case(case, "RK4", round(CONTROL_STEP / BEFORE))
+            new, _ = run_case(case, "RK4", round(CONTROL_STEP / after[model]))
+            diff = {}
+            for key, value in old[0].to_json().items():
+                if isinstance(value, float):
+                    diff[key] = max(abs(getattr(n, key) - getattr(o, key)) / max(abs(getattr(o, key)), FLOOR.get(key, 1e-12))
+                                    for o, n in zip(old, new))
+            worst = max(diff, key=diff.get)
+            out.append(dict(scenario=name, model=model, nsim=len(old), changes=diff,
+                            ok=[m.ok for m in new] == [m.ok for m in old]))
+            log(f"  {name:<24} {len(old):2d} sim(s): largest change {diff[worst]:.1e} ({worst}); "
+                + ", ".join(f"{k} {v:.1e}" for k, v in diff.items()))
+    return out
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python benchmarks/accuracy.py", description=__doc__.split("\n\n")[0])
     ap.add_argument("--model", choices=tuple(MODELS), action="append", help="only these models")
     ap.add_argument("--quick", action="store_true", help="shipped scenarios only, RK4 only")
     ap.add_argument("--json", type=Path, help="also write every number here")
     ap.add_argument("--throughput", metavar="MODEL=STEP", nargs="+",
-                    help="only time the shipped campaigns at 0.2 ms and at these steps (s), e.g. quarter=1e-3")
+                    help="instead: each shipped scenario's change from 0.2 ms to these steps (s), e.g. "
+                         "quarter=1e-3, and the shipped campaigns' CPU time at both")
+    ap.add_argument("--batches", type=int, help="with --throughput: time only the first N batches of each campaign")
     args = ap.parse_args(argv)
     log = lambda msg: print(msg, flush=True)    # noqa: E731
     load0 = os.getloadavg()
@@ -303,10 +329,13 @@ def main(argv=None) -> int:
         f"tolerance {TOLERANCE:g}")
     if args.throughput:
         after = {k: float(v) for k, v in (a.split("=") for a in args.throughput)}
-        rows = [throughput(name, after, log=log) for name in CAMPAIGNS]
+        log("shipped scenarios, RK4 at 0.2 ms against the new steps:")
+        diffs = changes(after, log=log)
+        log("campaign throughput, CPU, one thread:")
+        rows = [throughput(name, after, args.batches, log=log) for name in CAMPAIGNS]
         log(f"load average {os.getloadavg()[0]:.2f} at the end")
         if args.json:
-            args.json.write_text(json.dumps(dict(load=load0, throughput=rows), indent=1))
+            args.json.write_text(json.dumps(dict(load=load0, changes=diffs, throughput=rows), indent=1))
         return 0
     integrators = ("RK4",) if args.quick else INTEGRATORS
     models = args.model or list(MODELS)
