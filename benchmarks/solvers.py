@@ -6,7 +6,7 @@ In one process, for each of issue #16's problems: the cvxpy baseline (the
 literal LMIs, unscaled, Clarabel: ``benchmarks/synthesis.py``'s), today's path
 (``synthesize``: the hand-built, scaled conic data to Clarabel) and the same
 data to CVXOPT's ``conelp`` (``conic.using("cvxopt")``).  Every result is
-verified independently (``verification.verify``, ``sof.verify``), and the
+verified independently (``verification.verify_state_feedback``, ``verify_output_energy``), and the
 table gives wall and CPU time, iterations, the ratios against today's path
 and the baseline, and the load average.  The SOF row is the whole
 differential evolution (1010 solves) on each backend; the baseline's SOF time
@@ -32,7 +32,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))     # run from a
 from synthesis import Timing, _median, _problem, baseline_h2  # noqa: E402
 
 from suspension_sim.synthesis import conic, h2, sof  # noqa: E402
-from suspension_sim.verification import verify  # noqa: E402
+from suspension_sim.verification import verify_output_energy, verify_state_feedback  # noqa: E402
 
 TARGET = {"quarter": 0.010, "full": 0.3, "sof": 3.0}     # s, issue #16
 
@@ -51,12 +51,12 @@ def _h2(key: str, spec_name: str, repeat: int, log) -> dict:
                 t, result = Timing.of(h2.guaranteed_cost, problem)
             times.append(t)
         m = _median(times)
-        report = verify(problem, result)
+        report = verify_state_feedback(problem, result)
         row[backend] = dict(wall=m.wall, cpu=m.cpu, status=result.solver.status, bound=result.bound,
-                            iterations=result.solver.iterations, verified=report["passed"], runs=repeat)
+                            iterations=result.solver.iterations, verified=report.passed, runs=repeat)
         log(f"  {backend:<27} {m.wall:8.3f} s wall {m.cpu:8.3f} s CPU  {result.solver.status}, bound "
             f"{result.bound:.8g}, {result.solver.iterations} iterations, verified "
-            f"{'passed' if report['passed'] else 'FAILED'}")
+            f"{'passed' if report.passed else 'FAILED'}")
     row["agreement"] = abs(row["cvxopt"]["bound"] - row["clarabel"]["bound"]) / row["clarabel"]["bound"]
     return row
 
@@ -74,11 +74,11 @@ def _sof(subset: int, log) -> dict:
         if backend == "clarabel":
             visited = seen
         d = result.details
-        report = sof.verify(problem, result, tuned)
+        report = verify_output_energy(problem, result, tuned)
         row[backend] = dict(wall=t.wall, cpu=t.cpu, status=result.solver.status, bound=result.bound,
-                            solves=d["solves"], search=d["search"], verified=report["passed"])
+                            solves=d["solves"], search=d["search"], verified=report.passed)
         log(f"  {backend:<27} {t.wall:8.3f} s wall {t.cpu:8.3f} s CPU  for {d['solves']} solves, beta "
-            f"{result.bound:.8g}, search {d['search']}, verified {'passed' if report['passed'] else 'FAILED'}")
+            f"{result.bound:.8g}, search {d['search']}, verified {'passed' if report.passed else 'FAILED'}")
     picks = visited[:: max(1, len(visited) // subset)][:subset]
     t_compile, thm = Timing.of(sof.Theorem1, problem, tuned)
     statuses, times = Counter(), []

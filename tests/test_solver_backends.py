@@ -5,17 +5,17 @@ import numpy as np
 import pytest
 
 from suspension_sim.design import build_design
-from suspension_sim.reproduce import CONTROLLERS
+from suspension_sim import resources
 from suspension_sim.spec import load_spec
 from suspension_sim.synthesis import conic, h2, sof
-from suspension_sim.verification import verify
+from suspension_sim.verification import verify_state_feedback
 
 pytest.importorskip("cvxopt")   # in the [test] extra; skipped only where it is not installed
 from suspension_sim.synthesis import cvxopt_backend  # noqa: E402
 
 
 def spec(name, **changes):
-    s = load_spec(CONTROLLERS / f"{name}.toml")
+    s = load_spec(resources.folder("controllers") / f"{name}.toml")
     return dataclasses.replace(s, **changes) if changes else s
 
 
@@ -69,8 +69,8 @@ def test_quarter_car_h2_guaranteed_cost_agrees_and_verifies():
     assert round(default.bound, 4) == round(other.bound, 4) == 0.7945          # the thesis's value
     assert other.bound == pytest.approx(default.bound, rel=1e-6)              # 8e-9 seen
     for result in (default, other):
-        report = verify(problem, result)
-        assert report["passed"], report["failures"]
+        report = verify_state_feedback(problem, result)
+        assert report.passed, report.failures
 
 
 @pytest.mark.slow
@@ -81,7 +81,7 @@ def test_full_car_h2_guaranteed_cost_agrees_and_verifies():
         other = h2.guaranteed_cost(problem)
     assert round(other.bound, 2) == 180.20
     assert other.bound == pytest.approx(default.bound, rel=1e-6)              # 2e-8 seen
-    assert verify(problem, other)["passed"]
+    assert verify_state_feedback(problem, other).passed
 
 
 def test_sof_theorem1_agrees_feasible_and_infeasible():
