@@ -33,7 +33,11 @@ its nonlinearity acted in the reference run and says so.
 
 The recommended default step of a model is the largest RK4 step at which
 every *shipped* scenario of that model passes; the variants show what each
-nonlinearity does to that choice.  Nothing here is a test: tests/test_accuracy.py
+nonlinearity does to that choice.  ``--throughput`` prints how much each
+shipped scenario's metrics move from 0.2 ms to given steps, and the shipped
+campaigns' CPU time at both.  The claim covers the shipped scenarios, not
+points far outside their polytopes: there a stiffer plant needs a smaller
+step (the passive quarter car at M_s x0.01 diverges at 1 ms, not at 0.2 ms).  Nothing here is a test: tests/test_accuracy.py
 asserts the claims at the measured tolerances.
 """
 from __future__ import annotations

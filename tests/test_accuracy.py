@@ -13,7 +13,9 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
 import accuracy  # noqa: E402
 
-#: the per-model default step the benchmark chose (README table), as the number of steps per 1 ms control step
+#: the largest RK4 step passing every shipped scenario of each model (benchmarks/accuracy.py, README),
+#: as steps per 1 ms control step.  Not yet the scenarios' default: far outside the polytope (the
+#: passive quarter car at M_s x0.01) 1 ms diverges where 0.2 ms does not.
 DEFAULT_N = {"quarter": 1, "bench": 1, "half": 1, "full": 1}
 
 
