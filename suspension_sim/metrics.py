@@ -9,8 +9,17 @@ All from :class:`~suspension_sim.runner.Trajectories` and the model's
 * tyre deflection: road height minus the wheel's height change (positive
   compresses the tyre); dynamic load ratio ``max |F - F_static| / F_static``;
 * lift-off: time with zero tyre force (any wheel);
-* actuator force: peak ``|F|`` (including the static force), RMS of ``F -
-  F_static``; time at the force limit, and time rate-limited.
+* actuator force: the dynamic part ``F - F_static`` (what the controller
+  adds to the force that carries the static load), its peak and its RMS; the
+  static part ``F_static`` on its own (largest over the struts; 0 where
+  springs carry the weight); time at the force limit (which bounds the total
+  force), and time rate-limited.
+
+Corners are named as in the thesis, Portuguese initials: ``de`` dianteira
+esquerda (front left), ``dd`` dianteira direita (front right), ``te``
+traseira esquerda (rear left), ``td`` traseira direita (rear right); the half
+car's ``d`` and ``t`` are its front and rear.  :func:`corner_name` spells
+them out.
 """
 from __future__ import annotations
 
@@ -22,6 +31,19 @@ from .model import Probes
 from .runner import Trajectories
 
 _AT_LIMIT = 1e-9   # relative: a force this close to its limit is saturated
+
+CORNERS = {"de": "front left", "dd": "front right", "te": "rear left", "td": "rear right",
+           "d": "front", "t": "rear"}
+CORNER_LEGEND = ("corners: de = front left, dd = front right, te = rear left, td = rear right "
+                 "(thesis initials: dianteira/traseira, esquerda/direita)")
+
+
+def corner_name(corner: str) -> str:
+    """``"de"`` -> ``"front left (de)"``; the one corner of a quarter car or bench (``""``) is ``"wheel"``."""
+    if not corner:
+        return "wheel"
+    full = CORNERS.get(corner)
+    return f"{full} ({corner})" if full else corner
 
 
 @dataclass(frozen=True)
@@ -36,13 +58,34 @@ class Metrics:
     peak_tyre_deflection: float       # m, compression
     dynamic_load_ratio: float         # 1
     lift_off_time: float              # s, any wheel off the road
-    peak_actuator_force: float        # N
-    rms_actuator_force: float         # N, dynamic part
+    peak_actuator_force: float        # N, dynamic part |F - F_static|, any strut
+    rms_actuator_force: float         # N, dynamic part F - F_static, all struts
+    static_actuator_force: float      # N, largest |F_static| of the struts
     saturation_time: float            # s, any strut at its force limit
     rate_limited_time: float          # s, any strut rate-limited
 
     def to_json(self) -> dict:
         return asdict(self)
+
+
+# (field, table header, unit, scale from SI to the unit) of every number in the table
+COLUMNS = (
+    ("peak_body_acceleration", "acc pk", "m/s^2", 1.0),
+    ("rms_body_acceleration", "acc rms", "m/s^2", 1.0),
+    ("peak_travel", "travel pk", "mm", 1e3),
+    ("travel_limit", "stop", "mm", 1e3),
+    ("peak_tyre_deflection", "tyre defl pk", "mm", 1e3),
+    ("dynamic_load_ratio", "DLR", "1", 1.0),
+    ("lift_off_time", "lift-off", "s", 1.0),
+    ("peak_actuator_force", "F dyn pk", "N", 1.0),
+    ("rms_actuator_force", "F dyn rms", "N", 1.0),
+    ("static_actuator_force", "F static", "N", 1.0),
+    ("saturation_time", "sat", "s", 1.0),
+    ("rate_limited_time", "rate lim", "s", 1.0),
+)
+LEGEND = ("DLR = max |F_tyre - F_static| / F_static; F dyn = strut force minus its static part "
+          "(peak and RMS of the same signal); F static = the static strut force, largest strut (0: springs "
+          "carry the weight); sat = time at the force limit; rate lim = time rate-limited")
 
 
 def compute(tr: Trajectories, probes: list[Probes]) -> list[Metrics]:
@@ -70,7 +113,8 @@ def compute(tr: Trajectories, probes: list[Probes]) -> list[Metrics]:
             peak_tyre_deflection=float(deflection[i, :n].max()),
             dynamic_load_ratio=float(np.abs(load[i, :n] - 1).max()),
             lift_off_time=float((tr.tyre_force[i, :n] <= 0).any(axis=1).sum() * dt),
-            peak_actuator_force=float(np.abs(f).max()), rms_actuator_force=_rms(dyn_force[i, :n]),
+            peak_actuator_force=_peak(dyn_force[i, :n]), rms_actuator_force=_rms(dyn_force[i, :n]),
+            static_actuator_force=_peak(strut_static[i, 0]),
             saturation_time=float(sat.sum() * dt),
             rate_limited_time=float(tr.rate_limited[i, :n].any(axis=1).sum() * dt)))
     return out
@@ -80,18 +124,47 @@ def _rms(a: np.ndarray) -> float:
     return float(np.sqrt(np.mean(np.square(a)))) if a.size else 0.0
 
 
-def format_table(metrics: list[Metrics]) -> str:
-    """One line per simulation, fixed columns."""
-    w = max([10] + [len(m.label) for m in metrics])
-    head = (f"{'simulation':<{w}} {'acc pk':>8} {'acc rms':>8} {'travel':>13} {'tyre defl':>9} "
-            f"{'DLR':>6} {'lift-off':>8} {'F pk':>8} {'F rms':>8} {'sat':>6} {'rate':>6}  status")
-    rows = [head, "-" * len(head)]
-    for m in metrics:
-        limit = f"/{m.travel_limit * 1000:.0f}" if m.travel_limit else ""
-        rows.append(
-            f"{m.label:<{w}} {m.peak_body_acceleration:8.3f} {m.rms_body_acceleration:8.3f} "
-            f"{m.peak_travel * 1000:8.2f}{limit:>4}mm {m.peak_tyre_deflection * 1000:7.2f}mm "
-            f"{m.dynamic_load_ratio:6.3f} {m.lift_off_time:7.3f}s {m.peak_actuator_force:8.1f} "
-            f"{m.rms_actuator_force:8.1f} {m.saturation_time:5.2f}s {m.rate_limited_time:5.2f}s  {m.status}")
-    rows.append("units: acceleration m/s^2, force N; DLR = max |F_tyre - F_static| / F_static")
-    return "\n".join(rows)
+def _peak(a: np.ndarray) -> float:
+    return float(np.abs(a).max()) if a.size else 0.0
+
+
+def table_rows(metrics: list[Metrics], names: list[str] | None = None) -> tuple[list[str], list[list[str]]]:
+    """``(headers, rows)``: every header with its unit, numbers formatted, one row per simulation.
+
+    ``names`` replaces the labels in the first column (default: the labels).
+    """
+    headers = ["simulation", *(f"{h} ({u})" for _, h, u, _ in COLUMNS), "status"]
+    rows = []
+    for k, m in enumerate(metrics):
+        cells = [m.label if names is None else names[k]]
+        for f, _, unit, scale in COLUMNS:
+            v = getattr(m, f)
+            cells.append("-" if v is None else f"{v * scale:.{_digits(unit, f)}f}")
+        rows.append([*cells, m.status])
+    return headers, rows
+
+
+def _digits(unit: str, field: str) -> int:
+    if field == "travel_limit":
+        return 0
+    return {"m/s^2": 3, "mm": 2, "1": 3, "s": 3, "N": 1}[unit]
+
+
+def format_table(metrics: list[Metrics], names: list[str] | None = None) -> str:
+    """One line per simulation, fixed columns, a two-line header (name, unit) and a legend."""
+    headers, rows = table_rows(metrics, names)
+    split = [h.rsplit(" (", 1) for h in headers]
+    top = [s[0] for s in split]
+    units = [f"({s[1]}" if len(s) > 1 else "" for s in split]
+    w = [max(len(a), len(b), *(len(r[j]) for r in rows)) for j, (a, b) in enumerate(zip(top, units))]
+
+    def line(cells):
+        first = f"{cells[0]:<{w[0]}}"
+        mid = " ".join(f"{c:>{w[j + 1]}}" for j, c in enumerate(cells[1:-1]))
+        return f"{first} {mid}  {cells[-1]}".rstrip()
+
+    out = [line(top), line(units)]
+    out.append("-" * len(out[0]))
+    out += [line(r) for r in rows]
+    out.append(LEGEND)
+    return "\n".join(out)

@@ -1,6 +1,9 @@
 """Report: from the MCAP alone, metrics (CSV, JSON) equal to the runner's, figures per quantity
 (roll and pitch on the full car, singular values for a static gain), a one-page summary; bad input
-(truncated, foreign, corrupt, older format, a failed run's log) is a one-line error."""
+(truncated, foreign, corrupt, older format, a failed run's log) is a one-line error.
+
+The figures' properties are checked on the figure objects (labels, units, the highlighted worst,
+threshold lines, phases, shared scales) and the HTML file in headless Chromium (tests/test_report_html.py)."""
 from __future__ import annotations
 
 import csv
@@ -54,15 +57,18 @@ def test_report_writes_the_files(logs, tmp_path, capsys):
     out = tmp_path / "rq"
     assert main(["report", str(path), "-o", str(out)]) == 0
     names = {p.name for p in out.iterdir()}
-    assert {"metrics.csv", "metrics.json", "handling.png", "suspension_workspace.png", "control_force.png",
+    assert {"metrics.csv", "metrics.json", "body_acceleration.png", "handling.png", "suspension_workspace.png", "control_force.png",
             "body_displacement.png", "singular_values.png", "summary.pdf", "summary.png", "summary.md"} <= names
     assert "roll.png" not in names and "pitch.png" not in names   # the quarter car has neither
     body = json.loads((out / "metrics.json").read_text())
     assert body["matches_runner_metrics"] is True
     assert [r["label"] for r in body["simulations"]] == [m.label for m in table]
+    assert body["units"]["peak_actuator_force"] == "N" and body["units"]["peak_travel"] == "m"
     rows = list(csv.DictReader(open(out / "metrics.csv")))
     assert len(rows) == len(table) == 9
     assert [float(r["peak_travel"]) for r in rows] == [m.peak_travel for m in table]
+    assert rows[1]["simulation"] == "vertex 1 (K_p = 1.247e+05 N/m, M_c = 231.1 kg, M_s = 22.86 kg)"
+    assert not any("vertex_" in r["simulation"] for r in rows)
     assert "equal the runner's" in (out / "summary.md").read_text()
     assert (out / "summary.pdf").read_bytes()[:4] == b"%PDF"
 
