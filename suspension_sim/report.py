@@ -240,6 +240,9 @@ def _info(r: Report) -> list[str]:
     ok = sum(m.ok for m in r.table)
     match = {True: "equal the runner's", False: "DIFFER from the runner's",
              None: "(the log has no runner metrics)"}[metrics_match(r.log, r.table)]
+    logged = next(iter((r.log.metrics or {}).values()), None)
+    if logged is not None and set(logged) != set(r.table[0].to_json()):
+        match = "cannot be compared with the runner's: the log's metrics have other fields (an older version)"
     lines = [f"model {sc.get('model', '?')}; controller {rn.get('controller', '?')}; "
              f"{len(r.table)} simulation(s), {r.log.duration:g} s simulated; {ok} of {len(r.table)} ok; "
              f"seed {head.get('seed')}; git {head.get('git_revision', '?')[:12]}; {events} event(s)",

@@ -281,7 +281,7 @@ def body_motion(tr, models, names, phases) -> dict:
 # ---------------------------------------------------------------- closed-loop frequency response
 
 _OUTPUT_WORDS = {"deflection": "suspension deflection", "tyre": "tyre deflection", "roll": "roll angle",
-                 "pitch": "pitch angle"}
+                 "pitch": "pitch angle", "handling": "tyre deflection", "workspace": "suspension travel"}
 
 
 def output_name(z: str, actuators) -> str:
@@ -369,7 +369,7 @@ def singular_values(log, names):
     sigma = np.array(sigma)
     w = _worst(sigma.max(axis=1))
     plt = _style()
-    fig, (ax, bx) = plt.subplots(1, 2, figsize=(FIGSIZE[0], 3.6 + 0.14 * np.ceil((len(znames) + 3) / 2)),
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(FIGSIZE[0], 3.6 + 0.14 * (len(znames) + 3)),
                                  sharey=True)
     db = lambda g: 20 * np.log10(np.maximum(g, 1e-300))
     for i in range(len(sigma)):
@@ -399,7 +399,7 @@ def singular_values(log, names):
             if lab not in ls:
                 hs.append(h)
                 ls.append(lab)
-    fig.legend(hs, ls, loc="lower center", ncol=2, frameon=False, fontsize=6.5)
+    fig.legend(hs, ls, loc="lower center", ncol=1 if max(map(len, ls)) > 60 else 2, frameon=False, fontsize=6.5)
     layout(fig)
     return fig
 
