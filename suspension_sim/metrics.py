@@ -83,7 +83,7 @@ COLUMNS = (
     ("saturation_time", "sat", "s", 1.0),
     ("rate_limited_time", "rate lim", "s", 1.0),
 )
-LEGEND = ("DLR = max |F_tyre - F_static| / F_static; F dyn = strut force minus its static part "
+LEGEND = ("units: in each header; DLR = max |F_tyre - F_static| / F_static; F dyn = strut force minus its static part "
           "(peak and RMS of the same signal); F static = the static strut force, largest strut (0: springs "
           "carry the weight); sat = time at the force limit; rate lim = time rate-limited")
 
@@ -151,20 +151,14 @@ def _digits(unit: str, field: str) -> int:
 
 
 def format_table(metrics: list[Metrics], names: list[str] | None = None) -> str:
-    """One line per simulation, fixed columns, a two-line header (name, unit) and a legend."""
+    """One line per simulation, fixed columns, every header with its unit, a legend line (``units: ...``)."""
     headers, rows = table_rows(metrics, names)
-    split = [h.rsplit(" (", 1) for h in headers]
-    top = [s[0] for s in split]
-    units = [f"({s[1]}" if len(s) > 1 else "" for s in split]
-    w = [max(len(a), len(b), *(len(r[j]) for r in rows)) for j, (a, b) in enumerate(zip(top, units))]
+    w = [max(len(h), *(len(r[j]) for r in rows)) for j, h in enumerate(headers)]
 
     def line(cells):
         first = f"{cells[0]:<{w[0]}}"
         mid = " ".join(f"{c:>{w[j + 1]}}" for j, c in enumerate(cells[1:-1]))
-        return f"{first} {mid}  {cells[-1]}".rstrip()
+        return f"{first}  {mid}  {cells[-1]}".rstrip()
 
-    out = [line(top), line(units)]
-    out.append("-" * len(out[0]))
-    out += [line(r) for r in rows]
-    out.append(LEGEND)
-    return "\n".join(out)
+    head = line(headers)
+    return "\n".join([head, "-" * len(head), *(line(r) for r in rows), LEGEND])

@@ -99,9 +99,10 @@ def test_metrics_peak_and_rms_of_the_dynamic_force_static_alone(quarter):
 
 def test_table_has_units_in_every_header_and_no_slugs(quarter):
     text = format_table(quarter.table)
-    head, units = text.splitlines()[:2]
-    assert "F dyn pk" in head and "F static" in head and "F pk " not in head
-    cols = re.findall(r"\(([^)]*)\)", units)
+    head, rule = text.splitlines()[:2]
+    assert set(rule) == {"-"} and text.splitlines()[-1].startswith("units: in each header")
+    assert "F dyn pk (N)" in head and "F static (N)" in head and "F pk " not in head
+    cols = re.findall(r"\(([^)]*)\)", head)
     assert cols == ["m/s^2", "m/s^2", "mm", "mm", "mm", "1", "s", "N", "N", "N", "s", "s"]
     assert "vertex_" not in text and quarter.table[1].label.startswith("vertex 1 (M_c=")
 
