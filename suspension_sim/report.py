@@ -92,14 +92,15 @@ def simulation_names(log: Log, s) -> Names:
     from .uncertainty import polytope
     tr = log.trajectories
     units = {k: p.unit for k, p in parameter_set(s.model).items()}
-    uncertain = list(s.uncertainty)
+    box = s.uncertainty if hasattr(s.uncertainty, "vertices") else \
+        polytope(s.model, tr.parameters[0], s.uncertainty, "model.uncertainty")
+    uncertain = list(box.names)
     values = lambda p: ", ".join(f"{k} = {p[k]:.4g} {units.get(k, '')}".rstrip() for k in uncertain)
     short = [re.sub(r" \(.*$", "", lab) for lab in tr.labels]
     full = [f"{sh} ({values(p)})" if uncertain else sh for sh, p in zip(short, tr.parameters)]
     notes = []
     if uncertain:
         nominal = tr.parameters[0]
-        box = polytope(s.model, nominal, s.uncertainty, "model.uncertainty")
         same = [k + 1 for k, v in enumerate(box.vertices()) if v == nominal]
         if same and short[0] == "nominal":
             which = " and ".join(f"vertex {k}" for k in same)
