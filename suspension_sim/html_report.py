@@ -27,8 +27,8 @@ _CSS = """
 body { font-family: Georgia, serif; max-width: 68em; margin: 2em auto; padding: 0 1em; color: #222; }
 h1 { font-size: 1.5em; } h2 { font-size: 1.2em; border-bottom: 1px solid #ccc; margin-top: 1.6em; }
 table { border-collapse: collapse; font-size: 0.8em; margin: 0.6em 0; }
-th, td { border: 1px solid #bbb; padding: 0.15em 0.45em; text-align: right; }
-th { background: #eee; } td:first-child, th:first-child { text-align: left; }
+th, td { border: 1px solid #bbb; padding: 0.15em 0.45em; text-align: left; }
+th { background: #eee; } td.n { text-align: right; font-variant-numeric: tabular-nums; }
 caption { caption-side: bottom; text-align: left; font-size: 0.9em; color: #555; padding-top: 0.3em; }
 figure { margin: 1em 0; } figure img { max-width: 100%; }
 figcaption { font-size: 0.9em; color: #555; }
@@ -67,7 +67,7 @@ class Document:
     def table(self, headers: list[str], rows: list[list], caption: str = "", name: str = "") -> None:
         """A table; ``name`` (``data-name``) lets a reader or a test find it."""
         head = "".join(f"<th>{html.escape(str(h))}</th>" for h in headers)
-        body = "".join("<tr>" + "".join(f"<td>{html.escape(str(c))}</td>" for c in r) + "</tr>" for r in rows)
+        body = "".join("<tr>" + "".join(_cell(c) for c in r) + "</tr>" for r in rows)
         cap = f"<caption>{html.escape(caption)}</caption>" if caption else ""
         attr = f' data-name="{html.escape(name)}"' if name else ""
         self.blocks.append(f"<table{attr}>{cap}<thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>")
@@ -83,6 +83,15 @@ class Document:
         return ("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
                 f"<title>{html.escape(self.title)}</title><style>{_CSS}</style></head><body>"
                 f"<h1>{html.escape(self.title)}</h1>\n" + "\n".join(self.blocks) + "\n</body></html>\n")
+
+
+def _cell(c) -> str:
+    text = str(c)
+    try:
+        float(text)
+        return f'<td class="n">{html.escape(text)}</td>'
+    except ValueError:
+        return f"<td>{html.escape(text)}</td>"
 
 
 def write_file(path: str | Path, data: str | bytes) -> Path:
