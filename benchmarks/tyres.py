@@ -45,6 +45,23 @@ def cost(cm: mj.CompiledModel, d: mujoco.MjData, steps: int) -> float:
     return (time.process_time() - start) / steps
 
 
+def ring_cost(integrator: str, tyre: str, steps: int) -> float:
+    """CPU seconds per physics step of a Python ``mj_step`` loop moving the road (ring) or not (point)."""
+    cm = mj.compile_model("thesis-quarter", options=mj.PhysicsOptions(tyre=tyre, integrator=integrator,
+                                                                      timestep=PHYSICS))
+    d = mujoco.MjData(cm.model)
+    mj.reset_to_equilibrium(cm, d)
+    m = cm.model
+    start = time.process_time()
+    for k in range(steps):
+        if tyre == "ring":
+            mj.set_road_position(cm, d, 10.0 * k * PHYSICS)
+        else:
+            d.ctrl[0] = 0.0
+        mujoco.mj_step(m, d)
+    return (time.process_time() - start) / steps
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--quick", action="store_true", help="0.4 s simulated per run instead of 2 s")
@@ -59,6 +76,12 @@ def main(argv=None) -> int:
             ratio = float(np.median([c / b for b, c in pairs]))
             print(f"{name:16s} {integrator:12s} {min(b for b, _ in pairs) * 1e6:9.2f} "
                   f"{min(c for _, c in pairs) * 1e6:11.2f} {ratio:5.2f}x")
+    print(f"\n{'ring tier':16s} {'integrator':12s} {'point µs':>9s} {'ring µs':>11s} {'ratio':>6s}  (target <= 10x)")
+    for integrator in ("RK4", "implicitfast"):
+        pairs = [(ring_cost(integrator, "point", steps), ring_cost(integrator, "ring", steps)) for _ in range(a.repeat)]
+        ratio = float(np.median([c / b for b, c in pairs]))
+        print(f"{'thesis-quarter':16s} {integrator:12s} {min(b for b, _ in pairs) * 1e6:9.2f} "
+              f"{min(c for _, c in pairs) * 1e6:11.2f} {ratio:5.2f}x")
     return 0
 
 

@@ -58,7 +58,9 @@ _INTEGRATORS = {"RK4": mujoco.mjtIntegrator.mjINT_RK4, "Euler": mujoco.mjtIntegr
 _LAG_DYN = {"RK4": mujoco.mjtDyn.mjDYN_FILTER, "Euler": mujoco.mjtDyn.mjDYN_FILTEREXACT,
             "implicit": mujoco.mjtDyn.mjDYN_FILTEREXACT, "implicitfast": mujoco.mjtDyn.mjDYN_FILTEREXACT}
 _ON = {True: mujoco.mjtLimited.mjLIMITED_TRUE, False: mujoco.mjtLimited.mjLIMITED_FALSE}
-TYRES = ("point", "contact")
+TYRES = ("point", "contact", "ring")
+RING_STIFFNESS = 100.0   # the ring's contact stiffness per contact, in units of K_p (quarter_car_ring.xml)
+RING_DAMPING = 0.1       # the ring's contact damping, as a fraction of critical at one contact
 
 
 @dataclass(frozen=True)
@@ -113,7 +115,13 @@ class PhysicsOptions:
         tyre, and the reference); ``"contact"``, one MuJoCo contact between a
         sphere on the wheel and a road surface on a mocap body, with the
         tyre's stiffness and damping (``<model>_contact.xml``; see each
-        model's README).  A contact tyre is unilateral by construction.
+        model's README); ``"ring"`` (quarter car only), a light rigid ring on
+        the tyre spring, touching a heightfield road that moves under the car
+        (``quarter_car_ring.xml``).  Contact tyres are unilateral by construction.
+    road_grid : float
+        Ring tier: the heightfield's spacing along the road (m).
+    road_length : float
+        Ring tier: the heightfield's length (m), centred on the wheel at rest.
     """
 
     unilateral_tyre: bool = True
@@ -127,6 +135,8 @@ class PhysicsOptions:
     integrator: str = "RK4"
     timestep: float = 1e-3
     tyre: str = "point"
+    road_grid: float = 0.02
+    road_length: float = 60.0
 
 
 @dataclass(frozen=True)
@@ -306,6 +316,9 @@ def _set_options(spec: mujoco.MjSpec, o: PhysicsOptions) -> None:
                        ("actuator_lag", o.actuator_lag)):
         if value is not None and not value > 0:
             raise SuspensionSimError(f"must be > 0, got {value!r}", key=f"physics.{key}")
+    for key in ("road_grid", "road_length"):
+        if not getattr(o, key) > 0:
+            raise SuspensionSimError(f"must be > 0, got {getattr(o, key)!r}", key=f"physics.{key}")
     if o.tyre != "point" and not o.unilateral_tyre:
         raise SuspensionSimError(f"a {o.tyre!r} tyre only pushes; unilateral_tyre = false needs the point tyre",
                                  key="physics.unilateral_tyre")
@@ -351,6 +364,9 @@ def _set_travel(spec, lay, o, loads, springs) -> None:
 def _set_tyres(spec, name, lay, v, o, loads, g) -> None:
     if o.tyre == "contact":
         _set_contact_tyres(spec, name, lay, v, loads, g)
+        return
+    if o.tyre == "ring":
+        _set_ring_tyre(spec, name, v, o, loads[""], g)
         return
     k, b = _tyre(name, v)
     _, _, wheel_mass = _masses(name, v)
@@ -399,6 +415,47 @@ def _set_contact_tyres(spec, name, lay, v, loads, g) -> None:
     damper = spec.actuator("road_damper")
     if damper is not None:
         damper.gainprm = np.r_[b, np.zeros(9)]
+
+
+def _set_ring_tyre(spec, name, v, o, load, g) -> None:
+    """Ring tier: the tread joint is the tyre spring, the ring's contact ``RING_STIFFNESS`` times stiffer.
+
+    The ring (mass ``m_t`` from the file) is part of the unsprung mass: the
+    wheel keeps ``M_s - m_t``.  The heightfield has ``road_length /
+    road_grid + 1`` columns; road height 0 is its mid elevation, so it
+    carries bumps and potholes up to half its elevation.  The road sits where
+    the ring's contacts carry the static load with the tread joint at 0.
+    """
+    if name != "thesis-quarter":
+        raise SuspensionSimError(f"the ring tyre is built for thesis-quarter only, not {name!r}",
+                                 key="physics.tyre")
+    k, _ = _tyre(name, v)
+    tread = spec.body("tread")
+    m_t = float(tread.mass)
+    wheel = spec.body("wheel")
+    wheel.mass = v["M_s"] - m_t
+    joint = spec.joint("tread")
+    joint.stiffness = [k, 0.0, 0.0]
+    joint.springref = -(load + wheel.mass * g) / k     # the spring pushes wheel up, ring down
+    pair = spec.pair("tyre")
+    k_c = RING_STIFFNESS * k
+    pair.solref = [-k_c / m_t, -RING_DAMPING * 2.0 * np.sqrt(k_c * m_t) / m_t]
+    field = spec.hfield("road")
+    columns = int(round(o.road_length / o.road_grid)) + 1
+    field.ncol, field.nrow = columns, 2
+    field.size = [(columns - 1) * o.road_grid / 2, field.size[1], field.size[2], field.size[3]]
+    road = spec.body("road")
+    radius = float(spec.geom("tyre").size[0])
+    centre = float(spec.site("road_ref").pos[2])
+    weight = load + v["M_s"] * g
+    road.pos = [0.0, 0.0, centre - radius + weight / k_c]   # a first guess: one contact
+    for _ in range(3):      # the ring's acceleration is affine in the road's height at fixed contacts
+        m = spec.compile()
+        d = mujoco.MjData(m)
+        mujoco.mj_resetDataKeyframe(m, d, 0)
+        mujoco.mj_forward(m, d)
+        falling = float(d.qacc[m.jnt_dofadr[m.joint("tread").id]])
+        road.pos = [0.0, 0.0, road.pos[2] - m_t * falling / (d.ncon * k_c)]
 
 
 def _set_struts(spec, name, lay, v, o, loads, springs) -> np.ndarray:
@@ -620,15 +677,49 @@ def step(compiled: CompiledModel, data: mujoco.MjData, nstep: int = 1) -> None:
         mujoco.mj_step(m, data)
 
 
+def set_road_profile(compiled: CompiledModel, x: np.ndarray, heights: np.ndarray) -> None:
+    """Ring tier: write the road ``heights`` (m) at road positions ``x`` (m) into the heightfield.
+
+    The profile is sampled at the heightfield's columns (linear
+    interpolation, held flat beyond ``x``); MuJoCo's heightfield is then the
+    piecewise-linear surface through those samples.
+    """
+    m = compiled.model
+    size = m.hfield_size[0]
+    columns = m.hfield_ncol[0]
+    grid = np.linspace(-size[0], size[0], columns)
+    sampled = np.interp(grid, np.asarray(x, float), np.asarray(heights, float))
+    if sampled.min() < 0 or sampled.max() > size[2]:
+        raise SuspensionSimError(f"road heights span [{sampled.min():g}, {sampled.max():g}] m; the ring tier's "
+                                 f"heightfield holds [0, {size[2]:g}] m (no potholes yet)", key="road")
+    m.hfield_data[:] = np.tile(sampled / size[2], m.hfield_nrow[0])
+
+
+def road_columns(compiled: CompiledModel) -> np.ndarray:
+    """Ring tier: the road positions (m) of the heightfield's columns."""
+    size, columns = compiled.model.hfield_size[0], compiled.model.hfield_ncol[0]
+    return np.linspace(-size[0], size[0], columns)
+
+
+def set_road_position(compiled: CompiledModel, data: mujoco.MjData, x: float) -> None:
+    """Ring tier: move the road under the car so that the wheel is over road position ``x`` (m)."""
+    mocap = compiled.road_mocap[0]
+    data.mocap_pos[mocap] = compiled.road_base[0] + [-x, 0.0, 0.0]
+
+
 def tyre_forces(compiled: CompiledModel, data: mujoco.MjData) -> np.ndarray:
     """Vertical tyre force of each corner (N, >= 0 pushing up; 0 when the wheel is airborne).
 
     Point tier: the tyre actuator's force.  Contact tier: the normal forces
     of the contacts of corner ``c``'s tyre geom (plus the bench's road damper).
+    Ring tier: the tyre spring's force on the wheel (the tread joint's); the
+    ring's own contact forces ripple with the heightfield's grid.
     """
     m = compiled.model
     if compiled.options.tyre == "point":
         return np.array([sum(data.actuator_force[i] for i in idx) for idx in compiled.road_ctrl])
+    if compiled.options.tyre == "ring":
+        return np.array([-data.qfrc_spring[m.jnt_dofadr[m.joint("tread").id]]])
     out = np.zeros(len(compiled.road_mocap))
     gid = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, _n("tyre", c)) for c in _layout(compiled.name).corners]
     wrench = np.zeros(6)

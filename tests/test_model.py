@@ -287,8 +287,11 @@ def test_raw_scene_steps_with_noisy_controls_without_warnings(path):
     assert np.ptp(traj[:, :m.nq], axis=0).max() > 1e-3   # the noise moved the car
 
 
-@pytest.mark.parametrize("directory", sorted(DIRECTORY_MODEL))
-@pytest.mark.parametrize("tyre", mj.TYRES)
+TIERS = [(directory, tyre) for directory, name in sorted(DIRECTORY_MODEL.items()) for tyre in mj.TYRES
+         if mj.model_file(name, tyre).is_file()]
+
+
+@pytest.mark.parametrize("directory,tyre", TIERS)
 @pytest.mark.parametrize("scene", [True, False], ids=["scene", "bare"])
 def test_raw_file_is_the_nominal_model_of_parameters_py(directory, tyre, scene):
     """The XML alone compiles to exactly the model that build_spec makes from parameters.py."""

@@ -111,3 +111,95 @@ def test_contact_tyre_cannot_pull():
     with pytest.raises(mj.SuspensionSimError, match="unknown tyre") as info:
         mj.compile_model("thesis-quarter", options=mj.PhysicsOptions(tyre="tread"))
     assert info.value.key == "physics.tyre"
+
+
+# ---------------------------------------------------------------- the ring tier (quarter car)
+
+RING = mj.PhysicsOptions(tyre="ring", timestep=2e-4)
+
+
+def obstacle(x: np.ndarray, kind: str) -> np.ndarray:
+    """Road heights (m): a 2 cm step at x = 0, a 2 cm x 10 cm cleat, or a 2 m, 2 cm raised-cosine bump."""
+    if kind == "step":
+        return np.where(x > 0, 0.02, 0.0)
+    if kind == "cleat":
+        return np.where((x > 0) & (x < 0.1), 0.02, 0.0)
+    return np.where((x > 0) & (x < 2.0), 0.01 * (1 - np.cos(np.pi * x)), 0.0)
+
+
+def rigid_ring_centre(x: np.ndarray, columns: np.ndarray, heights: np.ndarray, radius: float) -> np.ndarray:
+    """Height (above its height on a flat road) of a rigid ring's centre rolling over the
+    piecewise-linear profile through ``(columns, heights)``: the point of the profile under the
+    ring that lifts it most, ``max_s h(x + s) + sqrt(R^2 - s^2) - R``, over a fine grid of ``s`` and
+    every vertex of the profile (where an edge touches).  Pure geometry, no MuJoCo."""
+    fine = np.linspace(-radius, radius, 4001)
+    out = np.empty(len(x))
+    for i, xc in enumerate(x):
+        vertices = columns[(columns > xc - radius) & (columns < xc + radius)] - xc
+        s = np.r_[fine, vertices]
+        out[i] = np.max(np.interp(xc + s, columns, heights) + np.sqrt(radius ** 2 - s ** 2) - radius)
+    return out
+
+
+def ring_run(kind: str, speed: float, start: float = -2.0, length: float = 6.0, options=RING):
+    """The ring-tier quarter car driven at ``speed`` over ``kind``: road position of the wheel,
+    ring-centre rise, plant states and tyre forces every physics step, and the sampled profile."""
+    cm = mj.compile_model("thesis-quarter", options=options)
+    columns = mj.road_columns(cm)
+    heights = obstacle(columns, kind)
+    mj.set_road_profile(cm, columns, heights)
+    m, d = cm.model, mujoco.MjData(cm.model)
+    mj.reset_to_equilibrium(cm, d)
+    tread = m.body("tread").id
+    h = m.opt.timestep
+    x, rise, states, forces = [], [], [], []
+    z0 = None
+    for k in range(round(length / speed / h)):
+        mj.set_road_position(cm, d, start + speed * (k + 0.5) * h)   # where the wheel is mid-step
+        if z0 is None:
+            mujoco.mj_forward(m, d)
+            z0 = d.xpos[tread, 2]
+        mujoco.mj_step(m, d)
+        x.append(start + speed * (k + 1) * h)
+        rise.append(d.xpos[tread, 2] - z0)
+        states.append(mj.plant_state(cm, d))
+        forces.append(mj.tyre_forces(cm, d))
+    assert [w.number for w in d.warning] == [0] * len(d.warning)
+    return np.array(x), np.array(rise), np.array(states), np.array(forces), columns, heights, cm
+
+
+@pytest.mark.parametrize("kind", ["step", "cleat"])
+def test_ring_rolls_over_an_obstacle_as_a_rigid_ring(kind):
+    """At walking pace (1 m/s, quasi-static) the ring's centre rises as a rigid ring's does over the
+    same piecewise-linear profile, to within the ring's own compliance: it sinks into the road by
+    at most the load it carries over one contact's stiffness (0.2 mm at the static load)."""
+    x, rise, _, forces, columns, heights, cm = ring_run(kind, speed=1.0)
+    radius = cm.model.geom_size[cm.model.geom("tyre").id, 0]
+    want = rigid_ring_centre(x, columns, heights, radius)
+    k_c = mj.RING_STIFFNESS * nominal_values("thesis-quarter")["K_p"]
+    assert (np.abs(rise - want) <= forces[:, 0] / k_c).all()
+    assert want.max() == pytest.approx(0.02, abs=1e-9) and rise.max() > 0.0195
+    # the ring envelopes: it rises before it reaches an edge (the point tyre rises at x = 0),
+    # and a cleat shorter than the ring lifts it for longer than the cleat's own 10 cm
+    assert rise[np.searchsorted(x, -0.05)] > 0.005
+    if kind == "cleat":   # lifted by more than 1 cm over 0.2 m, as the rigid ring (to a step's travel)
+        lifted, rigid = x[rise > 0.01], x[want > 0.01]
+        assert lifted.max() - lifted.min() > 0.1
+        assert lifted.max() - lifted.min() == pytest.approx(rigid.max() - rigid.min(), abs=1e-3)
+
+
+def test_ring_airborne_carries_exactly_zero_force():
+    cm = mj.compile_model("thesis-quarter", options=RING)
+    d = mujoco.MjData(cm.model)
+    mj.reset_to_equilibrium(cm, d)
+    d.mocap_pos[cm.road_mocap[0]] = cm.road_base[0] - [0.0, 0.0, 1.0]
+    mujoco.mj_forward(cm.model, d)
+    assert d.ncon == 0 and (mj.tyre_forces(cm, d) == 0.0).all()
+
+
+def test_ring_tier_is_quarter_car_only_and_holds_no_potholes():
+    with pytest.raises(mj.SuspensionSimError, match="thesis-quarter only"):
+        mj.compile_model("thesis-full", options=RING)
+    cm = mj.compile_model("thesis-quarter", options=RING)
+    with pytest.raises(mj.SuspensionSimError, match="no potholes"):
+        mj.set_road_profile(cm, [0.0, 1.0], [0.0, -0.01])
