@@ -61,6 +61,7 @@ _ON = {True: mujoco.mjtLimited.mjLIMITED_TRUE, False: mujoco.mjtLimited.mjLIMITE
 TYRES = ("point", "contact", "ring")
 RING_STIFFNESS = 100.0   # the ring's contact stiffness per contact, in units of K_p (quarter_car_ring.xml)
 RING_DAMPING = 0.1       # the ring's contact damping, as a fraction of critical at one contact
+RING_MAX_STEP = 2e-4     # s: the ring's mode, sqrt(n K_c / m_t) with n <= 5, is stable under RK4 up to here
 
 
 @dataclass(frozen=True)
@@ -304,7 +305,11 @@ def model_file(model_name: str, tyre: str = "point", scene: bool = True):
     if tyre not in TYRES:
         raise SuspensionSimError(f"unknown tyre {tyre!r}; known: {', '.join(TYRES)}", key="physics.tyre")
     suffix = "" if tyre == "point" else f"_{tyre}"
-    return MJCF_ROOT / lay.directory / (f"scene{suffix}.xml" if scene else f"{lay.directory}{suffix}.xml")
+    path = MJCF_ROOT / lay.directory / (f"scene{suffix}.xml" if scene else f"{lay.directory}{suffix}.xml")
+    if not path.is_file():
+        raise SuspensionSimError(f"the {tyre!r} tyre is not built for {model_name!r} (no {path.name})",
+                                 key="physics.tyre")
+    return path
 
 
 def _set_options(spec: mujoco.MjSpec, o: PhysicsOptions) -> None:
@@ -426,9 +431,9 @@ def _set_ring_tyre(spec, name, v, o, load, g) -> None:
     carries bumps and potholes up to half its elevation.  The road sits where
     the ring's contacts carry the static load with the tread joint at 0.
     """
-    if name != "thesis-quarter":
-        raise SuspensionSimError(f"the ring tyre is built for thesis-quarter only, not {name!r}",
-                                 key="physics.tyre")
+    if o.timestep > RING_MAX_STEP:
+        raise SuspensionSimError(f"the ring tyre needs a physics step <= {RING_MAX_STEP:g} s (its ring's mode), "
+                                 f"got {o.timestep:g}", key="physics.timestep")
     k, _ = _tyre(name, v)
     tread = spec.body("tread")
     m_t = float(tread.mass)
@@ -712,14 +717,12 @@ def tyre_forces(compiled: CompiledModel, data: mujoco.MjData) -> np.ndarray:
 
     Point tier: the tyre actuator's force.  Contact tier: the normal forces
     of the contacts of corner ``c``'s tyre geom (plus the bench's road damper).
-    Ring tier: the tyre spring's force on the wheel (the tread joint's); the
-    ring's own contact forces ripple with the heightfield's grid.
+    Ring tier: the ring's contact forces, which ripple with the
+    heightfield's grid.
     """
     m = compiled.model
     if compiled.options.tyre == "point":
         return np.array([sum(data.actuator_force[i] for i in idx) for idx in compiled.road_ctrl])
-    if compiled.options.tyre == "ring":
-        return np.array([-data.qfrc_spring[m.jnt_dofadr[m.joint("tread").id]]])
     out = np.zeros(len(compiled.road_mocap))
     gid = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, _n("tyre", c)) for c in _layout(compiled.name).corners]
     wrench = np.zeros(6)

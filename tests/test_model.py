@@ -288,7 +288,7 @@ def test_raw_scene_steps_with_noisy_controls_without_warnings(path):
 
 
 TIERS = [(directory, tyre) for directory, name in sorted(DIRECTORY_MODEL.items()) for tyre in mj.TYRES
-         if mj.model_file(name, tyre).is_file()]
+         if (mj.MJCF_ROOT / directory / ("scene.xml" if tyre == "point" else f"scene_{tyre}.xml")).is_file()]
 
 
 @pytest.mark.parametrize("directory,tyre", TIERS)
@@ -297,7 +297,8 @@ def test_raw_file_is_the_nominal_model_of_parameters_py(directory, tyre, scene):
     """The XML alone compiles to exactly the model that build_spec makes from parameters.py."""
     name = DIRECTORY_MODEL[directory]
     raw = mujoco.MjModel.from_xml_path(str(mj.model_file(name, tyre, scene)))
-    built = mj.compile_model(name, options=mj.PhysicsOptions(tyre=tyre), scene=scene).model
+    step = mujoco.MjModel.from_xml_path(str(mj.model_file(name, tyre, scene))).opt.timestep   # the ring's 0.2 ms
+    built = mj.compile_model(name, options=mj.PhysicsOptions(tyre=tyre, timestep=step), scene=scene).model
     assert bitwise_differences(raw, built) == {}
     _, a = noisy_run(raw, 500, seed=1)
     _, b = noisy_run(built, 500, seed=1)

@@ -143,7 +143,7 @@ def rigid_ring_centre(x: np.ndarray, columns: np.ndarray, heights: np.ndarray, r
 
 def ring_run(kind: str, speed: float, start: float = -2.0, length: float = 6.0, options=RING):
     """The ring-tier quarter car driven at ``speed`` over ``kind``: road position of the wheel,
-    ring-centre rise, plant states and tyre forces every physics step, and the sampled profile."""
+    ring-centre rise, plant states and the tyre spring's load every physics step, and the profile."""
     cm = mj.compile_model("thesis-quarter", options=options)
     columns = mj.road_columns(cm)
     heights = obstacle(columns, kind)
@@ -163,7 +163,7 @@ def ring_run(kind: str, speed: float, start: float = -2.0, length: float = 6.0, 
         x.append(start + speed * (k + 1) * h)
         rise.append(d.xpos[tread, 2] - z0)
         states.append(mj.plant_state(cm, d))
-        forces.append(mj.tyre_forces(cm, d))
+        forces.append(-d.qfrc_spring[m.jnt_dofadr[m.joint("tread").id]])   # the tyre spring's load
     assert [w.number for w in d.warning] == [0] * len(d.warning)
     return np.array(x), np.array(rise), np.array(states), np.array(forces), columns, heights, cm
 
@@ -177,7 +177,7 @@ def test_ring_rolls_over_an_obstacle_as_a_rigid_ring(kind):
     radius = cm.model.geom_size[cm.model.geom("tyre").id, 0]
     want = rigid_ring_centre(x, columns, heights, radius)
     k_c = mj.RING_STIFFNESS * nominal_values("thesis-quarter")["K_p"]
-    assert (np.abs(rise - want) <= forces[:, 0] / k_c).all()
+    assert (np.abs(rise - want) <= forces / k_c).all()
     assert want.max() == pytest.approx(0.02, abs=1e-9) and rise.max() > 0.0195
     # the ring envelopes: it rises before it reaches an edge (the point tyre rises at x = 0),
     # and a cleat shorter than the ring lifts it for longer than the cleat's own 10 cm
@@ -198,8 +198,11 @@ def test_ring_airborne_carries_exactly_zero_force():
 
 
 def test_ring_tier_is_quarter_car_only_and_holds_no_potholes():
-    with pytest.raises(mj.SuspensionSimError, match="thesis-quarter only"):
+    with pytest.raises(mj.SuspensionSimError, match="not built for 'thesis-full'"):
         mj.compile_model("thesis-full", options=RING)
+    with pytest.raises(mj.SuspensionSimError, match="physics step") as info:
+        mj.compile_model("thesis-quarter", options=mj.PhysicsOptions(tyre="ring"))
+    assert info.value.key == "physics.timestep"
     cm = mj.compile_model("thesis-quarter", options=RING)
     with pytest.raises(mj.SuspensionSimError, match="no potholes"):
         mj.set_road_profile(cm, [0.0, 1.0], [0.0, -0.01])

@@ -33,7 +33,7 @@
 -->
 <mujoco model="quarter_car_ring">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="0.001" integrator="RK4" gravity="0 0 -9.81">
+  <option timestep="0.0002" integrator="RK4" gravity="0 0 -9.81">
     <flag diagexact="enable"/>
   </option>
 
