@@ -76,17 +76,23 @@ class Verification:
         """``(per-vertex values, nominal value)`` of ``kind`` (None where not computed)."""
         return [v.get(kind) for v in self.vertex], self.nominal.get(kind)
 
+    #: Evidence written after ``nominal`` rather than before ``vertex``: where artifact format 1 has it.
+    TRAILING = ("samples_max_h2",)
+
     def to_json(self) -> dict:
-        """One flat JSON object: the fields above, then the evidence's keys."""
-        body = {f.name: getattr(self, f.name) for f in fields(self) if f.name != "evidence"}
-        body.update({k: list(v) if isinstance(v, tuple) else v for k, v in body.items()})
-        body["vertex"] = [dict(v) for v in self.vertex]
-        body["nominal"] = dict(self.nominal)
-        body["lmi_residuals"] = dict(self.lmi_residuals)
-        clash = set(self.evidence) & set(body)
+        """One flat JSON object: the fields up to ``lmi_residuals``, the evidence's keys, ``vertex``,
+        ``nominal``, then ``TRAILING`` evidence (artifact format 1's key order, so a re-written artifact
+        is byte for byte the one read)."""
+        head = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in ("evidence", "vertex", "nominal")}
+        clash = set(self.evidence) & ({f.name for f in fields(self)})
         if clash:
             raise ValueError(f"evidence keys {sorted(clash)} clash with Verification fields")
-        body.update(self.evidence)
+        body = {k: list(v) if isinstance(v, tuple) else v for k, v in head.items()}
+        body["lmi_residuals"] = dict(self.lmi_residuals)
+        body.update({k: v for k, v in self.evidence.items() if k not in self.TRAILING})
+        body["vertex"] = [dict(v) for v in self.vertex]
+        body["nominal"] = dict(self.nominal)
+        body.update({k: v for k, v in self.evidence.items() if k in self.TRAILING})
         return body
 
     @classmethod

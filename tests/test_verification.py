@@ -115,3 +115,16 @@ def test_verification_and_artifacts_load_without_cvxpy():
     code = ("import sys; import suspension_sim.verification, suspension_sim.artifact, suspension_sim.synthesis; "
             "from suspension_sim.synthesis import SolveInfo; assert 'cvxpy' not in sys.modules, 'cvxpy loaded'")
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_shipped_artifacts_rewrite_byte_for_byte():
+    """Loading an artifact and writing it again gives the same bytes (MCAP logs attach the re-written one)."""
+    import json
+
+    from suspension_sim import resources
+    from suspension_sim.artifact import load_artifact
+
+    paths = sorted(resources.folder("controllers").glob("*.json"))
+    assert len(paths) >= 10
+    for path in paths:
+        assert json.dumps(load_artifact(path).to_json(), indent=1) + "\n" == path.read_text(), path.name
