@@ -23,6 +23,7 @@ it printed there are lower bounds.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 import time
 from pathlib import Path
@@ -61,8 +62,8 @@ def campaign_data(name, artifact, unc, duration, interior):
 
 def measure(label, name, artifact, unc, duration, interior, repeat) -> dict:
     c = cp.parse_campaign(campaign_data(name, artifact, unc, duration, interior))
-    job = dict(cp.jobs(c)[0], threads=1)
-    nsim = len(job["keys"])
+    job = dataclasses.replace(cp.jobs(c)[0], threads=1)
+    nsim = len(job.keys)
     steps = nsim * int(round(duration / PHYSICS))
     models = [mj.compile_model(name, p.values, mj.PhysicsOptions(timestep=PHYSICS)) for p in c.points]
     m0 = models[0]
@@ -88,7 +89,7 @@ def scaling(duration, repeat) -> tuple[float, float]:
     todo = cp.jobs(c)
     t = {}
     for workers in (1, 2):
-        t[workers] = best(lambda: cp._run_pool(todo, workers, lambda rows: None), repeat)
+        t[workers] = best(lambda: cp.run_pool(todo, workers, lambda rows: None), repeat)
     return t[1], t[2]
 
 

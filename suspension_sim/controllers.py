@@ -11,18 +11,29 @@ commands the strut forces ``u`` (N, positive pushes the body up):
 
 The loop folds ``D M`` into MuJoCo's state map once, so a static control
 step costs one matrix product.  No synthesis here: artifacts are read,
-never solved (the loop never imports cvxpy).
+never solved (the loop never imports cvxpy; a ``spec`` controller imports
+the design code only when it is built).
+
+A scenario's ``[controller]`` table is one configuration dataclass per
+kind (:data:`CONTROLLER_KINDS`), which builds the controller for a run's
+first compiled model.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol
+from pathlib import Path
+from types import MappingProxyType
+from typing import TYPE_CHECKING, ClassVar, Mapping, Protocol
 
 import numpy as np
 
-from .artifact import Artifact
+from .artifact import Artifact, load_artifact
 from .errors import SuspensionSimError
 from .lti import zoh
+
+if TYPE_CHECKING:
+    from .config import Table
+    from .model import CompiledModel
 
 
 @dataclass(frozen=True)
@@ -170,3 +181,106 @@ def _dynamic(artifact: Artifact, states: tuple[str, ...], actuators: tuple[str, 
             raise SuspensionSimError(f"realization input {name!r} is neither a state nor \"r\"",
                                      file=file, key="details.realization.inputs")
     return DynamicFeedback(Ac, Bc, Cc, Dc, M, W if W.any() else None, name=artifact.name)
+
+
+# ---------------------------------------------------------------- configurations: a scenario's [controller]
+#
+# One frozen dataclass per ``kind``.  Each parses its own keys (``parse``) and builds the loop controller
+# for the first compiled model of a run (``build``, which returns the artifact too where there is one).
+# A new kind (e.g. "lti": a state-space controller given inline, or "callable": a user's Python law) is one
+# more class with ``kind``, ``parse`` and ``build``, added to CONTROLLER_KINDS.
+
+class ControllerConfig(Protocol):
+    kind: ClassVar[str]
+
+    def build(self, first: "CompiledModel") -> tuple[Controller, Artifact | None]: ...
+
+
+@dataclass(frozen=True)
+class PassiveConfig:
+    """``kind = "passive"``: no command."""
+
+    kind: ClassVar[str] = "passive"
+
+    @classmethod
+    def parse(cls, t: "Table", base_dir: Path) -> "PassiveConfig":
+        return cls()
+
+    def build(self, first: "CompiledModel") -> tuple[Controller, Artifact | None]:
+        return Passive(len(first.actuators)), None
+
+
+@dataclass(frozen=True)
+class ArtifactConfig:
+    """``kind = "artifact"``: a synthesized artifact (JSON) at ``path``.
+
+    ``artifact``: the artifact itself, already read (a campaign ships it with each job, so a Dask worker
+    needs no shared file system); None reads ``path`` when the run is built.
+    """
+
+    path: Path
+    artifact: Artifact | None = None
+    kind: ClassVar[str] = "artifact"
+
+    @classmethod
+    def parse(cls, t: "Table", base_dir: Path) -> "ArtifactConfig":
+        return cls((base_dir / t.get("path", str)).resolve())
+
+    def build(self, first: "CompiledModel") -> tuple[Controller, Artifact | None]:
+        artifact = self.artifact if self.artifact is not None else load_artifact(_existing(self.path))
+        return from_artifact(artifact, first.name, first.states, first.actuators, file=str(self.path)), artifact
+
+
+@dataclass(frozen=True)
+class SpecConfig:
+    """``kind = "spec"``: a design spec (TOML) at ``path``, synthesized when the run is built."""
+
+    path: Path
+    kind: ClassVar[str] = "spec"
+
+    @classmethod
+    def parse(cls, t: "Table", base_dir: Path) -> "SpecConfig":
+        return cls((base_dir / t.get("path", str)).resolve())
+
+    def build(self, first: "CompiledModel") -> tuple[Controller, Artifact | None]:
+        from .design import run_design   # synthesis only here: the loop never imports cvxpy
+        from .spec import load_spec
+        artifact = run_design(load_spec(_existing(self.path)))
+        return from_artifact(artifact, first.name, first.states, first.actuators, file=str(self.path)), artifact
+
+
+@dataclass(frozen=True)
+class SkyhookConfig:
+    """``kind = "skyhook"``: ``u_i = -damping v_i`` (:class:`Skyhook`)."""
+
+    damping: float
+    kind: ClassVar[str] = "skyhook"
+
+    @classmethod
+    def parse(cls, t: "Table", base_dir: Path) -> "SkyhookConfig":
+        damping = t.get("damping", float)
+        if not damping > 0:
+            raise t.error("damping", f"must be > 0, got {damping!r}")
+        return cls(damping)
+
+    def build(self, first: "CompiledModel") -> tuple[Controller, Artifact | None]:
+        return Skyhook(self.damping, skyhook_map(first)), None
+
+
+CONTROLLER_KINDS: Mapping[str, type] = MappingProxyType(
+    {c.kind: c for c in (PassiveConfig, ArtifactConfig, SpecConfig, SkyhookConfig)})
+
+
+def skyhook_map(first: "CompiledModel") -> np.ndarray:
+    """``V`` with ``v = V x``: the body's vertical velocity above each corner, from the plant state."""
+    from .model import probes
+    m = first.model
+    G = np.zeros((len(first.actuators), 2 * m.nv + m.na))
+    G[:, m.nv:2 * m.nv] = probes(first).body_velocity
+    return G @ np.linalg.pinv(first.T)
+
+
+def _existing(path: Path) -> Path:
+    if not path.is_file():
+        raise SuspensionSimError("file not found", file=str(path), key="controller.path")
+    return path

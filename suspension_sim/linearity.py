@@ -59,15 +59,15 @@ def linear_response(cm: CompiledModel, controller: Controller, heights: np.ndarr
 def step_sweep(cm: CompiledModel, controller: Controller, amplitudes, duration: float = 2.0,
                dt: float = 1e-3) -> list[StepPoint]:
     """The step response's departure from linear at each amplitude (m, every wheel)."""
-    N = int(round(duration / dt))
-    unit = np.ones((N + 1, len(cm.disturbances)))
+    settings = LoopSettings(duration=duration, control_step=dt)
+    unit = np.ones((settings.samples + 1, len(cm.disturbances)))
     if cm.name == "quanser-bench":   # its road stage ramps over the first step
         unit[0] = 0.0
     x_lin, _ = linear_response(cm, controller, unit, dt)
     p = probes(cm)
     out = []
     for a in amplitudes:
-        tr = run_batch([cm], a * unit, controller, LoopSettings(duration=duration, control_step=dt))
+        tr = run_batch([cm], a * unit, controller, settings)
         dev = float(np.abs(tr.x[0] / a - x_lin).max() / np.abs(x_lin).max())
         out.append(StepPoint(float(a), dev, _triggered(tr, p)))
     return out

@@ -206,7 +206,7 @@ def _layout(name: str) -> _Layout:
 
 # ---------------------------------------------------------------- physical values per model
 
-def _corner_xy(name: str, v: Mapping[str, float]) -> dict[str, tuple[float, float]]:
+def corner_positions(name: str, v: Mapping[str, float]) -> dict[str, tuple[float, float]]:
     """Wheel position (x forward, y left) relative to the body CoM."""
     if name == "thesis-half":
         return {"d": (v["l_d"], 0.0), "t": (-v["l_t"], 0.0)}
@@ -337,7 +337,7 @@ def _set_bodies(spec, name, lay, v) -> None:
     body.mass = mass
     if inertia is not None:
         body.inertia = inertia
-    xy = _corner_xy(name, v)
+    xy = corner_positions(name, v)
     for c in lay.corners:
         wheel = spec.body(_n("wheel", c) if lay.angles else body.first_body().name)
         wheel.mass, wheel.inertia = wheel_mass[c], [WHEEL_INERTIA] * 3
@@ -527,7 +527,7 @@ def state_map(m: mujoco.MjModel, model_name: str, v: Mapping[str, float]) -> np.
     lay = _layout(model_name)
     nv, na = m.nv, m.na
     adr = lambda n: int(m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n)])
-    xy = _corner_xy(model_name, v)
+    xy = corner_positions(model_name, v)
     rows = []
     for c in lay.corners:   # wheel height: heave + y roll - x pitch + travel
         r = np.zeros(nv)
@@ -601,7 +601,7 @@ def probes(compiled: CompiledModel) -> Probes:
     """The :class:`Probes` of ``compiled``."""
     m, lay, o = compiled.model, _layout(compiled.name), compiled.options
     jid = lambda n: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n)
-    xy = _corner_xy(compiled.name, compiled.values)
+    xy = corner_positions(compiled.name, compiled.values)
     body_velocity = np.zeros((len(lay.corners), m.nv))
     for i, c in enumerate(lay.corners):
         body_velocity[i, m.jnt_dofadr[jid("heave")]] = 1.0

@@ -21,7 +21,7 @@ from __future__ import annotations
 import json
 import tempfile
 import tomllib
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -135,7 +135,6 @@ def materialize(log: Log, directory: str | Path):
 def replay(path: str | Path, tolerance: bool | None = None) -> ReplayResult:
     """Re-simulate the run logged in ``path`` and compare; ``tolerance`` None: bit-identity if the
     versions match, else the tolerance; True/False force either."""
-    from .runner import run_batch
     from .scenario import build_run
     log = read_log(path)
     if log.failure:
@@ -160,13 +159,12 @@ def replay(path: str | Path, tolerance: bool | None = None) -> ReplayResult:
     if abs(dt - tr0.control_step) > 1e-15:
         raise SuspensionSimError(f"control step {dt!r} rebuilt, {tr0.control_step!r} logged", file=str(path))
     N = tr0.command.shape[1]
-    N_full = int(round(s.loop.duration / dt))
+    N_full = s.loop.samples
     interrupted = bool(tr0.interrupted) or N < N_full
-    loop = s.loop if N == N_full else replace(s.loop, duration=N * dt)
     if N != N_full:
         notes.append(f"the log holds {N} of {N_full} control samples (t <= {N * dt:g} s of "
                      f"{s.loop.duration:g} s): replayed and compared up to there")
-    tr = run_batch(r.models, r.heights[:N + 1], r.controller, loop, s.actuator, labels=r.labels, engine=engine)
+    tr = r.simulate(engine=engine, samples=N)
     div, max_diff, identical = _compare(log, tr0, tr, N, use_tol)
     if div is None and not interrupted:
         for i, (a, b) in enumerate(zip(tr0.status, tr.status)):

@@ -56,8 +56,9 @@ CAPTIONS = {
 def load(path: str | Path):
     """``(log, scenario, compiled models, probes, recomputed metrics)`` of the log at ``path``."""
     from .metrics import compute
-    from .model import compile_model, probes
+    from .model import probes
     from .replay import materialize
+    from .scenario import build_run
     log = read_log(path)
     if log.failure:
         raise SuspensionSimError(f"the run failed before any simulation ({log.failure}): nothing to report",
@@ -65,10 +66,10 @@ def load(path: str | Path):
     with tempfile.TemporaryDirectory(prefix="suspension_sim_report_") as tmp:
         try:
             s = materialize(log, tmp)
+            models = build_run(s).models
         except SuspensionSimError as exc:
             raise SuspensionSimError(f"cannot rebuild the logged scenario: {exc.message}", file=str(path)) from None
     tr = log.trajectories
-    models = [compile_model(s.model, p, s.physics, scene=False) for p in tr.parameters]
     pr = [probes(m) for m in models]
     table = compute(tr, pr)
     return log, s, models, pr, table

@@ -63,6 +63,11 @@ class LoopSettings:
     seed: int = 0
     runaway: float = 100.0
 
+    @property
+    def samples(self) -> int:
+        """``N``, the control samples of a run: ``duration / control_step`` (a scenario checks it is whole)."""
+        return int(round(self.duration / self.control_step))
+
 
 @dataclass(frozen=True)
 class Status:
@@ -237,7 +242,7 @@ def run_batch(models: list[CompiledModel], heights: np.ndarray, controller: Cont
         from the equilibrium keyframe at t = 0, or one row for every
         simulation.
     progress : callable, optional
-        Called as ``progress(fraction)`` about every 5% of the run.
+        Called as ``progress(fraction)`` about every 5% of the run, and with 1.0 at its end.
     threads : int, optional
         Threads; default one per simulation, up to the CPU count.
     engine : {"auto", "compiled", "batch"}
@@ -251,7 +256,7 @@ def run_batch(models: list[CompiledModel], heights: np.ndarray, controller: Cont
     first = models[0]
     dt = settings.control_step
     nsub = substeps(dt, first.model.opt.timestep)
-    N = int(round(settings.duration / dt))
+    N = settings.samples
     if heights.shape != (N + 1, len(first.disturbances)):
         raise ValueError(f"heights must be {(N + 1, len(first.disturbances))}, got {heights.shape}")
     if engine not in ENGINES:
@@ -317,6 +322,8 @@ def _loop(sim, plan, rec, stage, settings, status, alive, N, nsub, progress) -> 
             if k % _CHECK_EVERY == 0 or k == N:
                 _check(sim, s, alive, status, k * dt, settings.runaway)
                 all_alive = bool(alive.all())
+            if progress is not None and (k == N or k % every == 0 and k):
+                progress(k / N if N else 1.0)
             if k == N:
                 break
             u = rec.command[k]
@@ -342,8 +349,6 @@ def _loop(sim, plan, rec, stage, settings, status, alive, N, nsub, progress) -> 
                 step(ids=np.flatnonzero(alive), nstep=nsub)
             rec.force[k] = force
             rec.length[k] = length
-            if progress is not None and (k + 1) % every == 0:
-                progress((k + 1) / N)
     except KeyboardInterrupt:
         raise _Interrupted(k) from None
 
@@ -369,6 +374,8 @@ def _fast_loop(sim, plan, rec, stage, settings, status, alive, N, nsub, progress
             if k % _CHECK_EVERY == 0 or k == N:
                 _check(sim, raw - sim.s_offset, alive, status, k * dt, settings.runaway)
                 all_alive = bool(alive.all())
+            if progress is not None and (k == N or k % every == 0 and k):
+                progress(k / N if N else 1.0)
             if k == N:
                 break
             c = rctrl[k]
@@ -381,8 +388,6 @@ def _fast_loop(sim, plan, rec, stage, settings, status, alive, N, nsub, progress
                 step(ids=np.flatnonzero(alive), nstep=nsub)
             rforce[k] = force
             rlength[k] = length
-            if progress is not None and (k + 1) % every == 0:
-                progress((k + 1) / N)
     except KeyboardInterrupt:
         raise _Interrupted(k) from None
 

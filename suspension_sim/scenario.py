@@ -41,46 +41,72 @@ Example (every key; paths are relative to the scenario file)::
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
 from .actuator import ActuatorSettings, Fault
-from .artifact import Artifact, load_artifact
+from .artifact import Artifact
 from .config import Table, load_toml
-from .controllers import Controller, Passive, Skyhook, from_artifact
+from .controllers import CONTROLLER_KINDS, Controller, ControllerConfig
 from .errors import SuspensionSimError
-from .model import CompiledModel, PhysicsOptions, compile_model, probes
+from .model import CompiledModel, PhysicsOptions, compile_model, corner_positions
 from .parameters import resolve
 from .plants import get_model, nominal_values
 from .road import Road, WheelGeometry, parse_road
 from .runner import LoopSettings, Trajectories, run_batch, substeps
-from .uncertainty import polytope
+from .uncertainty import Polytope, polytope
 
-CONTROLLERS = ("passive", "artifact", "spec", "skyhook")
+CONTROLLERS = tuple(CONTROLLER_KINDS)
 
 
 @dataclass(frozen=True)
 class Scenario:
+    """A parsed scenario: every value checked, nothing compiled (see :func:`build_run`).
+
+    Attributes
+    ----------
+    parameters : Mapping[str, float]
+        The ``[model.parameters]`` overrides; ``nominal`` all the values they give.
+    uncertainty : Polytope
+        The ``[model.uncertainty]`` box about ``nominal`` (no names: only the nominal point).
+    road : Road
+        The road, on the nominal model's wheels.
+    controller : ControllerConfig
+        One of :data:`~suspension_sim.controllers.CONTROLLER_KINDS`; its timing (start, delay,
+        noise) is in ``loop``.
+    source : Mapping
+        The data it was parsed from (logged when there is no file).
+    """
+
     name: str
     file: str | None
     description: str
     model: str
     passive: bool
     parameters: Mapping[str, float]
-    uncertainty: Mapping[str, Any]
+    uncertainty: Polytope
     physics: PhysicsOptions
     actuator: ActuatorSettings
-    road_table: Mapping[str, Any]
-    controller: Mapping[str, Any]
+    road: Road
+    controller: ControllerConfig
     loop: LoopSettings
     source: Mapping[str, Any] = field(default_factory=dict)
 
     @property
     def base_dir(self) -> Path:
-        return Path(self.file).resolve().parent if self.file else Path.cwd()
+        return base_dir(self.file)
+
+    @property
+    def nominal(self) -> dict[str, float]:
+        return dict(self.uncertainty.nominal)
+
+
+def base_dir(file: str | None) -> Path:
+    """The directory a scenario's relative paths start from: its file's, else the working directory."""
+    return Path(file).resolve().parent if file else Path.cwd()
 
 
 def load_scenario(path: str | Path) -> Scenario:
@@ -88,6 +114,7 @@ def load_scenario(path: str | Path) -> Scenario:
 
 
 def parse_scenario(data: Mapping[str, Any], name: str = "scenario", file: str | None = None) -> Scenario:
+    """Validate scenario data (a TOML table) into a :class:`Scenario`; compiles nothing."""
     top = Table(data, "", file)
     description = top.get("description", str, "")
     model_tab = top.table("model")
@@ -102,19 +129,24 @@ def parse_scenario(data: Mapping[str, Any], name: str = "scenario", file: str | 
     params.done()
     _reraise(file, lambda: resolve(model, overrides, plant.actuators, key_prefix="model.parameters"),
              "model.parameters")
+    nominal = nominal_values(model, overrides)
     unc = model_tab.table("uncertainty")
-    uncertainty = {k: unc.raw(k) for k in list(unc.data)}
+    box = _reraise(file, lambda: polytope(model, nominal, {k: unc.raw(k) for k in list(unc.data)},
+                                          "model.uncertainty"), "model.uncertainty")
     unc.done()
     model_tab.done()
     actuator, actuator_phys = _actuator(top, file, plant.actuators)
     physics = _physics(top.table("physics"), passive, **actuator_phys)
-    road_table = top.table("road").defer()   # parse_road validates it, below
-    controller = _controller(top.table("controller"))
+    road_tab = top.table("road")
+    road = _reraise(file, lambda: parse_road(road_tab, wheel_geometry(model, nominal), base_dir(file)), "road")
+    controller_tab = top.table("controller")
+    controller = _controller(controller_tab, base_dir(file))
     timing = top.table("timing")
     loop = LoopSettings(
         duration=_positive(timing, "duration"), control_step=_positive(timing, "control_step", 1e-3),
-        delay=controller.pop("delay"), controller_start=controller.pop("start"),
-        noise=controller.pop("noise"), seed=timing.get("seed", int, 0))
+        delay=controller_tab.get("delay", bool, False), controller_start=controller_tab.get("start", float, 0.0),
+        noise=_noise(controller_tab), seed=timing.get("seed", int, 0))
+    controller_tab.done()
     _reraise(file, lambda: substeps(loop.control_step, physics.timestep), "timing.control_step")
     if loop.seed < 0:
         raise timing.error("seed", f"must be >= 0, got {loop.seed}")
@@ -124,10 +156,14 @@ def parse_scenario(data: Mapping[str, Any], name: str = "scenario", file: str | 
                                        f"({loop.control_step:g} s), got {loop.duration:g} s")
     timing.done()
     top.done()
-    scenario = Scenario(name, file, description, model, passive, overrides, uncertainty, physics, actuator,
-                        road_table, controller, loop, dict(data))
-    _reraise(file, lambda: _wheels_and_road(scenario), "road")
-    return scenario
+    return Scenario(name, file, description, model, passive, overrides, box, physics, actuator, road,
+                    controller, loop, dict(data))
+
+
+def wheel_geometry(model: str, values: Mapping[str, float]) -> WheelGeometry:
+    """Where the wheels of ``model`` at ``values`` are (from the model's corner positions, no MuJoCo)."""
+    xy = corner_positions(model, values)
+    return WheelGeometry(tuple(p[0] for p in xy.values()), tuple(p[1] for p in xy.values()), tuple(xy))
 
 
 def _reraise(file, fn, key):
@@ -181,107 +217,92 @@ def _actuator(top: Table, file, actuators) -> tuple[ActuatorSettings, dict]:
     return settings, {"force_limit": force_limit, "lag": lag}
 
 
-def _controller(t: Table) -> dict:
+def _controller(t: Table, directory: Path) -> ControllerConfig:
+    """The kind's own keys, as its configuration; the timing keys (start, delay, noise) are the loop's."""
     kind = t.get("kind", str, choices=CONTROLLERS)
-    out: dict[str, Any] = {"kind": kind, "key_prefix": t.prefix}
-    if kind in ("artifact", "spec"):
-        out["path"] = t.get("path", str)
-    if kind == "skyhook":
-        out["damping"] = _positive(t, "damping")
-    out["start"] = t.get("start", float, 0.0)
-    out["delay"] = t.get("delay", bool, False)
+    return CONTROLLER_KINDS[kind].parse(t, directory)
+
+
+def _noise(t: Table) -> float | tuple[float, ...]:
     noise = t.get("noise", (float, list), 0.0)
     if isinstance(noise, list):
         if not all(isinstance(v, (int, float)) and not isinstance(v, bool) and v >= 0 for v in noise):
             raise t.error("noise", f"must be a number or a list of numbers >= 0, got {noise!r}")
-        noise = tuple(float(v) for v in noise)
-    elif noise < 0:
+        return tuple(float(v) for v in noise)
+    if noise < 0:
         raise t.error("noise", f"must be >= 0, got {noise!r}")
-    out["noise"] = noise
-    t.done()
-    return out
+    return noise
 
 
 # ---------------------------------------------------------------- building the run
 
-@dataclass
+Compiler = Callable[[str, Mapping[str, float], PhysicsOptions], CompiledModel]
+
+
+@dataclass(frozen=True)
 class Run:
-    """A scenario made concrete: models per simulation, road, controller."""
+    """A scenario made concrete: models per simulation, road heights, controller; :meth:`simulate` runs it."""
 
     scenario: Scenario
     models: list[CompiledModel]
     labels: list[str]
     road: Road
-    heights: np.ndarray
+    heights: np.ndarray          # (samples + 1, n_road) at the control instants
     controller: Controller
     artifact: Artifact | None
 
+    def simulate(self, progress=None, threads: int | None = None, engine: str = "auto",
+                 samples: int | None = None) -> Trajectories:
+        """Every simulation, in one batch (:func:`~suspension_sim.runner.run_batch`); ``samples``: only the
+        first that many control samples (a replay of an interrupted run)."""
+        s = self.scenario
+        loop = s.loop if samples is None or samples == s.loop.samples else \
+            replace(s.loop, duration=samples * s.loop.control_step)
+        return run_batch(self.models, self.heights[:loop.samples + 1], self.controller, loop, s.actuator,
+                         labels=self.labels, progress=progress, threads=threads, engine=engine)
 
-def _points(s: Scenario) -> tuple[list[str], list[dict]]:
-    nominal = nominal_values(s.model, s.parameters)
-    box = _reraise(s.file, lambda: polytope(s.model, nominal, s.uncertainty, "model.uncertainty"),
-                   "model.uncertainty")
-    labels, points = ["nominal"], [nominal]
+
+def scenario_points(s: Scenario) -> list[tuple[str, dict[str, float]]]:
+    """``(label, values)`` of each simulation of ``s``: nominal, then every polytope vertex but the nominal."""
+    nominal, box = s.nominal, s.uncertainty
+    points = [("nominal", nominal)]
     for i, v in enumerate(box.vertices()):
-        if v == nominal:
-            continue
-        labels.append(f"vertex {i + 1} (" + ", ".join(f"{k}={v[k]:.4g}" for k in box.names) + ")")
-        points.append(v)
-    return labels, points
+        if v != nominal:
+            points.append((f"vertex {i + 1} (" + ", ".join(f"{k}={v[k]:.4g}" for k in box.names) + ")", v))
+    return points
 
 
-def _wheels_and_road(s: Scenario) -> tuple[CompiledModel, Road]:
-    first = compile_model(s.model, nominal_values(s.model, s.parameters), s.physics, scene=False)
-    p = probes(first)
-    wheels = WheelGeometry(p.wheel_x, p.wheel_y, p.names)
-    return first, parse_road(Table(s.road_table, "road", s.file), wheels, s.base_dir)
+def build_run(s: Scenario, points: Sequence[tuple[str, Mapping[str, float]]] | None = None,
+              compiler: Compiler = compile_model) -> Run:
+    """The one way from a scenario to a run: compile a model per point, sample the road, build the controller.
 
-
-def build_run(s: Scenario) -> Run:
-    """Compile one model per parameter point, sample the road, and load or synthesize the controller."""
-    labels, points = _points(s)
-    models = [compile_model(s.model, v, s.physics) for v in points]
-    _, road = _reraise(s.file, lambda: _wheels_and_road(s), "road")
-    N = int(round(s.loop.duration / s.loop.control_step))
-    heights = np.asarray(road.heights(np.arange(N + 1) * s.loop.control_step), float)
-    controller, artifact = _make_controller(s, models[0])
+    Parameters
+    ----------
+    s : Scenario
+    points : sequence of (label, values), optional
+        The simulations; default :func:`scenario_points` (nominal and the polytope's vertices).
+    compiler : callable, optional
+        ``compiler(model, values, physics)``: :func:`~suspension_sim.model.compile_model`, or a memoized
+        one (a campaign compiles the same points for every batch).
+    """
+    points = scenario_points(s) if points is None else points
+    models = [compiler(s.model, v, s.physics) for _, v in points]
+    heights = sample_road(s.road, s.loop)
+    controller, artifact = s.controller.build(models[0])
     ny = controller.law(len(models[0].states), s.loop.control_step).n_measured
     noise = np.atleast_1d(s.loop.noise)
     if noise.size not in (1, ny):
         raise SuspensionSimError(f"has {noise.size} values, the controller measures {ny} signals",
-                                 file=s.file, key=f"{s.controller['key_prefix']}.noise")
-    return Run(s, models, labels, road, heights, controller, artifact)
+                                 file=s.file, key="controller.noise")
+    return Run(s, models, [label for label, _ in points], s.road, heights, controller, artifact)
 
 
-def _make_controller(s: Scenario, first: CompiledModel) -> tuple[Controller, Artifact | None]:
-    c = s.controller
-    key = c["key_prefix"]
-    if c["kind"] == "passive":
-        return Passive(len(first.actuators)), None
-    if c["kind"] == "skyhook":
-        return Skyhook(c["damping"], _skyhook_map(first)), None
-    path = (s.base_dir / c["path"]).resolve()
-    if not path.is_file():
-        raise SuspensionSimError("file not found", file=str(path), key=f"{key}.path")
-    if c["kind"] == "artifact":
-        artifact = load_artifact(path)
-    else:
-        from .design import run_design   # synthesis only here: the loop never imports cvxpy
-        from .spec import load_spec
-        artifact = run_design(load_spec(path))
-    return from_artifact(artifact, s.model, first.states, first.actuators, file=str(path)), artifact
-
-
-def _skyhook_map(first: CompiledModel) -> np.ndarray:
-    """``V`` with ``v = V x``: the body's vertical velocity above each corner, from the plant state."""
-    m = first.model
-    G = np.zeros((len(first.actuators), 2 * m.nv + m.na))
-    G[:, m.nv:2 * m.nv] = probes(first).body_velocity
-    return G @ np.linalg.pinv(first.T)
+def sample_road(road: Road, loop: LoopSettings) -> np.ndarray:
+    """The road's heights at the loop's control instants ``0, dt, ..., N dt``."""
+    return np.asarray(road.heights(np.arange(loop.samples + 1) * loop.control_step), float)
 
 
 def run(s: Scenario, progress=None) -> tuple[Run, Trajectories]:
     """Build and run ``s``: every simulation of its sweep, in one batch."""
     r = build_run(s)
-    tr = run_batch(r.models, r.heights, r.controller, s.loop, s.actuator, labels=r.labels, progress=progress)
-    return r, tr
+    return r, r.simulate(progress=progress)

@@ -65,7 +65,7 @@ def test_a_point_that_coincides_with_another_is_one_simulation():
     assert [p.label for p in c.points] == ["nominal = vertex 1 (M_s=1.455) = beyond M_s x1 (M_s=1.455)",
                                            "vertex 2 (M_s=2.45)"]
     assert [p.kind for p in c.points] == ["nominal", "vertex"]
-    keys = cp.jobs(c)[0]["keys"]
+    keys = cp.jobs(c)[0].keys
     assert len(set(keys)) == len(keys) == 2
 
 
@@ -87,11 +87,22 @@ def test_bad_input_is_one_error_naming_the_key(changes, key):
     assert "\n" not in str(err.value)
 
 
+def counted():
+    """A job runner that records the rows of every batch it runs (run_campaign's ``run`` seam)."""
+    ran: list[dict] = []
+
+    def run(job):
+        rows = cp.run_job(job)
+        ran.extend(rows)
+        return rows
+    return ran, run
+
+
 def test_tiny_campaign_runs_resumes_and_is_deterministic(tmp_path):
     c = cp.parse_campaign(tiny())
-    before = cp.SIMULATIONS_RUN
-    first = cp.run_campaign(c, tmp_path / "a", workers=1)
-    assert cp.SIMULATIONS_RUN - before == N_SIMS and first.ran == N_SIMS
+    ran, run = counted()
+    first = cp.run_campaign(c, tmp_path / "a", workers=1, run=run)
+    assert len(ran) == N_SIMS and first.ran == N_SIMS
     rows = read(tmp_path / "a" / "results.csv")
     assert len(rows) == N_SIMS
     assert len({r["job"] for r in rows}) == N_SIMS
@@ -106,18 +117,19 @@ def test_tiny_campaign_runs_resumes_and_is_deterministic(tmp_path):
     assert first.summaries["thesis_quarter_h2gc_20"]["bound_held_fraction"] == 1.0
 
     # resume: a rerun simulates nothing
-    before = cp.SIMULATIONS_RUN
-    again = cp.run_campaign(c, tmp_path / "a", workers=1, plots=False)
-    assert cp.SIMULATIONS_RUN == before and again.ran == 0 and again.skipped == N_SIMS
+    ran, run = counted()
+    again = cp.run_campaign(c, tmp_path / "a", workers=1, plots=False, run=run)
+    assert ran == [] and again.ran == 0 and again.skipped == N_SIMS
     assert read(tmp_path / "a" / "results.csv") == rows
 
     # an interrupted run (the file holds some batches and a torn line) redoes only the rest
     lines = (tmp_path / "a" / "results.csv").read_text().splitlines(keepends=True)
     (tmp_path / "b").mkdir()
     (tmp_path / "b" / "results.csv").write_text("".join(lines[:1 + 2 * N_POINTS]) + lines[-1][:20])
-    before = cp.SIMULATIONS_RUN
-    resumed = cp.run_campaign(c, tmp_path / "b", workers=1, plots=False)
-    assert cp.SIMULATIONS_RUN - before == N_SIMS - 2 * N_POINTS
+    ran, run = counted()
+    resumed = cp.run_campaign(c, tmp_path / "b", workers=1, plots=False, run=run)
+    assert len(ran) == resumed.ran == N_SIMS - 2 * N_POINTS
+    assert {r["job"] for r in ran}.isdisjoint(r["job"] for r in rows[:2 * N_POINTS])   # nothing run twice
     # determinism: same seed, same results, however the work was split
     assert read(tmp_path / "b" / "results.csv") == rows
     # another seed draws other interior points

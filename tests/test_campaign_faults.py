@@ -93,7 +93,7 @@ def test_the_skipped_passive_runs_would_have_been_identical(static):
 def test_the_skipped_passive_trajectories_are_bit_identical():
     c = campaign(static=True)
     passive = c.controllers[1]
-    failed = next(v for v in c.variants if v.fault_label == ("u", 0.0, 0.0))
+    failed = next(v for v in c.variants if v.fault_label == cp.FaultCase("u", 0.0, 0.0))
     ref = cp.rerun(c, cp.make_job(c, passive, c.variants_for(passive)[0]), 1)[2]
     tr = cp.rerun(c, cp.make_job(c, passive, failed), 1)[2]
     for name in ("x", "qpos", "qvel", "ctrl", "strut_force", "tyre_force", "tyre_length"):
@@ -123,6 +123,6 @@ def test_static_true_does_change_the_controlled_car():
     h2 = kept.controllers[0]
 
     def run(c):
-        v = next(v for v in c.variants if v.fault_label == ("u", 0.0, 0.0))
+        v = next(v for v in c.variants if v.fault_label == cp.FaultCase("u", 0.0, 0.0))
         return cp.run_job(cp.make_job(c, h2, v))[0]
     assert run(lost)["peak_travel"] > 2 * run(kept)["peak_travel"]

@@ -74,7 +74,7 @@ def test_worst_runs_are_the_diverged_then_the_largest_peak_acceleration(worst):
 def test_worst_by_orders_diverged_first_then_the_metric(worst):
     out, _, path = worst
     c = cp.load_campaign(path)
-    rows = list(cp._read_done(out / "results.csv", list(cp.COLUMNS) + [f"param_{p}" for p in c.parameters]
+    rows = list(cp.read_results(out / "results.csv", list(cp.COLUMNS) + [f"param_{p}" for p in c.parameters]
                               ).values())
     for by in ("lift_off_time", "rms_actuator_force", "measured_cost"):
         picked = cp.worst_rows(rows, c, 4, by)[ART]
@@ -121,12 +121,11 @@ def test_a_rerun_keeps_finished_logs_and_redoes_a_torn_one(worst, capsys):
     torn = logs[0]
     torn.write_bytes(torn.read_bytes()[:1000])   # as if the machine died while writing it (old writer)
     before = {p: p.stat().st_mtime_ns for p in logs[1:]}
-    sims = cp.SIMULATIONS_RUN
     assert main(["campaign", str(path), "-o", str(out), "-q", "--no-plots", "--workers", "1", "--worst", "2"]) == 0
-    assert cp.SIMULATIONS_RUN == sims   # the campaign itself resumed
     assert {p: p.stat().st_mtime_ns for p in logs[1:]} == before
     assert replay(torn).identical
     printed = capsys.readouterr().out
+    assert any(ln.startswith("0 simulation(s) run, ") for ln in printed.splitlines())   # the campaign resumed
     assert "4 worst-run log(s)" in printed and "(3 kept from before)" in printed
     assert not list((out / "worst").glob("*.partial"))
     index = read(out / "worst" / "index.csv")
@@ -137,7 +136,7 @@ def test_row_difference_names_the_first_field_that_is_not_reproduced(worst):
     out, _, path = worst
     c = cp.load_campaign(path)
     header = list(cp.COLUMNS) + [f"param_{p}" for p in c.parameters]
-    row = next(r for r in cp._read_done(out / "results.csv", header).values() if r["stable"] is True)
+    row = next(r for r in cp.read_results(out / "results.csv", header).values() if r["stable"] is True)
     assert cp.row_difference(row, dict(row)) == (None, 0.0)
     near = dict(row, peak_travel=row["peak_travel"] * (1 + 0.1 * cp.REPRODUCE_RTOL))
     assert cp.row_difference(row, near)[0] is None

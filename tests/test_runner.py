@@ -432,7 +432,16 @@ def test_a_run_of_no_control_step_reports_its_progress(engine):
     tr = run_batch([cm], step_heights(1, 0, 0.0), controller_for(artifact("thesis_quarter_lqr"), cm),
                    LoopSettings(duration=0.0, control_step=DT), progress=seen.append, engine=engine)
     assert tr.x.shape == (1, 1, 4) and tr.status[0].ok
-    assert seen in ([], [1.0])
+    assert seen == [1.0]   # done at once
+
+
+@pytest.mark.parametrize("engine", [COMPILED, "batch"])
+def test_progress_rises_in_steps_of_about_5_percent_to_the_end(engine):
+    cm = mj.compile_model("thesis-quarter")
+    seen = []
+    run_batch([cm], step_heights(1, 45, 0.0), controller_for(artifact("thesis_quarter_lqr"), cm),
+              LoopSettings(duration=45 * DT, control_step=DT), progress=seen.append, engine=engine)
+    assert seen == [k / 45 for k in range(2, 45, 2)] + [1.0]   # every 45 // 20 = 2 samples, then the end
 
 
 @pytest.mark.slow

@@ -20,7 +20,9 @@ from scenario_files import artifact, quarter_step
 from suspension_sim.cli import main
 from suspension_sim.config import load_toml
 from suspension_sim.model import probes
-from suspension_sim.scenario import load_scenario, parse_scenario, run
+from suspension_sim.controllers import CONTROLLER_KINDS, ArtifactConfig, PassiveConfig, SkyhookConfig
+from suspension_sim.road import StepRoad
+from suspension_sim.scenario import build_run, load_scenario, parse_scenario, run
 
 REPO = Path(__file__).resolve().parents[1]
 SCENARIOS = REPO / "scenarios"
@@ -50,6 +52,49 @@ def quarter(**sections) -> dict:
 
 def simulate(data: dict, tmp_path: Path):
     return run(parse_scenario(copy.deepcopy(data), file=str(tmp_path / "x.toml")))
+
+
+# ---------------------------------------------------------------- the parsed scenario and its run
+
+def test_parsing_gives_typed_configurations_and_compiles_nothing(tmp_path, monkeypatch):
+    from suspension_sim import model as mj
+
+    def no_mujoco(*args, **kwargs):
+        raise AssertionError("parsing a scenario must not build or compile a MuJoCo model")
+    monkeypatch.setattr(mj, "compile_model", no_mujoco)
+    monkeypatch.setattr(mj, "build_spec", no_mujoco)
+    s = parse_scenario(quarter(model={"uncertainty": {"M_s": 0.2}}, road={"amplitude": [0.03]},
+                               controller={"start": 0.1, "noise": 0.01}), file=str(tmp_path / "x.toml"))
+    assert s.controller == ArtifactConfig(QUARTER_LQR.resolve())
+    assert s.road == StepRoad((0.03,), (0.0,), None)
+    M_s = s.nominal["M_s"]
+    assert dict(s.uncertainty.bounds) == {"M_s": (M_s * 0.8, M_s * 1.2)}
+    assert (s.loop.controller_start, s.loop.noise, s.loop.samples) == (0.1, 0.01, 200)
+    sky = parse_scenario(quarter(controller={"kind": "skyhook", "damping": 2000.0, "path": None}))
+    assert sky.controller == SkyhookConfig(2000.0)
+    assert parse_scenario(quarter(controller={"kind": "passive", "path": None})).controller == PassiveConfig()
+    assert set(CONTROLLER_KINDS) == {"passive", "artifact", "spec", "skyhook"}
+
+
+def test_the_half_cars_road_is_on_its_wheels_without_a_compiled_model():
+    half = parse_scenario(quarter(model={"name": "thesis-half"}, controller={"kind": "passive", "path": None},
+                                  road={"kind": "step", "amplitude": 0.01, "delay_rear": True, "speed": 10.0}))
+    v = half.nominal
+    assert half.road == StepRoad((0.01, 0.01), (0.0, (v["l_d"] + v["l_t"]) / 10.0), 10.0)
+
+
+def test_build_run_makes_one_model_per_point_and_the_run_equals_run(tmp_path):
+    data = quarter(model={"uncertainty": {"M_s": 0.2}})
+    s = parse_scenario(copy.deepcopy(data), file=str(tmp_path / "x.toml"))
+    r = build_run(s)
+    assert r.labels == ["nominal", "vertex 1 (M_s=22.86)", "vertex 2 (M_s=34.3)"]
+    assert [m.values["M_s"] for m in r.models] == [s.nominal["M_s"], *(b for b in s.uncertainty.bounds["M_s"])]
+    assert r.heights.shape == (s.loop.samples + 1, 1) and r.controller.name == "thesis_quarter_lqr"
+    assert r.artifact is not None and r.artifact.name == "thesis_quarter_lqr"
+    mine = build_run(s, [("heavy", {**s.nominal, "M_c": 400.0})])
+    assert mine.labels == ["heavy"] and mine.models[0].values["M_c"] == 400.0
+    _, tr = simulate(data, tmp_path)
+    assert _same(r.simulate(), tr)
 
 
 # ---------------------------------------------------------------- bad input
@@ -244,12 +289,16 @@ SHIPPED = sorted(p.name for p in SCENARIOS.glob("*.toml"))
 SHORT = 0.3
 
 
-def test_shipped_scenarios_exist_and_say_their_model():
-    assert len(SHIPPED) >= 6
+# the word a shipped scenario's file name starts with, and the model it must run
+MODEL_OF = {"bench": "quanser-bench", "quarter": "thesis-quarter", "half": "thesis-half", "full": "thesis-full"}
+
+
+def test_shipped_scenarios_are_these_and_their_names_say_their_model():
+    assert SHIPPED == ["bench_sof_15s.toml", "full_bump_50.toml", "full_bump_dd_failed.toml",
+                       "full_bump_td_failed.toml", "half_step_h2gc_20.toml", "quarter_step_h2gc_20.toml",
+                       "quarter_step_h2gc_50.toml", "quarter_step_lqr_20.toml", "quarter_step_lqr_50.toml"]
     for name in SHIPPED:
-        assert any(word in name for word in ("bench", "quarter", "half", "full")), name
-    for word in ("bench", "quarter", "half", "full"):
-        assert any(word in name for name in SHIPPED), word
+        assert load_scenario(SCENARIOS / name).model == MODEL_OF[name.split("_")[0]], name
 
 
 def _check_run(r, tr, duration):
@@ -419,8 +468,11 @@ def test_passive_controller_commands_exactly_zero(tmp_path, variant):
 ARTIFACTS = sorted(p.name for p in CONTROLLERS.glob("*.json"))
 
 
-def test_there_are_committed_artifacts():
-    assert len(ARTIFACTS) >= 5
+def test_the_committed_artifacts_are_these():
+    assert ARTIFACTS == ["paper_bench_sof.json", "quanser_bench_lqr.json", "thesis_full_h2gc_50.json",
+                         "thesis_full_lqr.json", "thesis_half_h2gc_20.json", "thesis_half_lqr.json",
+                         "thesis_quarter_h2gc_20.json", "thesis_quarter_h2gc_50.json", "thesis_quarter_lqr.json",
+                         "thesis_quarter_youla.json"]
 
 
 @pytest.mark.parametrize("name", ARTIFACTS)

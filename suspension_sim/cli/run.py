@@ -9,7 +9,7 @@ from pathlib import Path
 from .. import live, metrics
 from ..log import write_failure, write_run
 from ..model import probes
-from ..runner import ENGINES, run_batch
+from ..runner import ENGINES
 from ..scenario import build_run, load_scenario
 from ..errors import SuspensionSimError
 from .inputs import resolve
@@ -39,8 +39,7 @@ def run(args) -> int:
     output = Path(args.output) if args.output else Path("out") / f"{scenario.name}.mcap"
     r = build_run(scenario)
     try:
-        tr = run_batch(r.models, r.heights, r.controller, scenario.loop, scenario.actuator, labels=r.labels,
-                       progress=progress, engine=args.engine)
+        tr = r.simulate(progress=progress, engine=args.engine)
     except Exception as exc:   # still leave a log saying why, then fail as before
         try:
             write_failure(output, scenario, f"{type(exc).__name__}: {exc}".splitlines()[0], r)

@@ -1,0 +1,476 @@
+"""Campaign files: parsed, checked, and expanded into controllers, parameter points and variants.
+
+See :mod:`suspension_sim.campaign` for the file's keys.  Nothing here runs a simulation; design specs
+among the controllers are synthesized here, once.
+"""
+from __future__ import annotations
+
+import copy
+import itertools
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+
+from .. import resources
+from ..config import Table, load_toml
+from ..artifact import load_artifact
+from ..errors import SuspensionSimError
+from ..model import compile_model
+from ..plants import get_model, nominal_values
+from ..scenario import parse_scenario
+from ..uncertainty import polytope
+
+REPO_CONTROLLERS = resources.folder("controllers")
+PHYSICS_SWITCHES = ("unilateral_tyre", "travel_limits")
+WORST_METRICS = ("peak_body_acceleration", "rms_body_acceleration", "iso_wk_rms", "peak_travel",
+                 "peak_tyre_deflection", "dynamic_load_ratio", "lift_off_time", "peak_actuator_force",
+                 "rms_actuator_force", "saturation_time", "measured_cost", "cost_energy")
+
+@dataclass(frozen=True)
+class Point:
+    label: str
+    kind: str              # nominal, vertex, interior, scaled, beyond
+    values: Mapping[str, float]
+    distance: float
+
+
+@dataclass(frozen=True)
+class FaultCase:
+    """A swept fault case, as the results rows name it."""
+
+    actuator: str          # an actuator name, or "all"
+    efficiency: float
+    time: float
+
+
+@dataclass(frozen=True)
+class Variant:
+    """Everything of a batch but the controller: road, faults, physics switches."""
+
+    road: Mapping[str, Any]          # the full [road] table
+    road_swept: Mapping[str, Any]    # the swept keys only
+    faults: tuple[Mapping[str, Any], ...]
+    fault_label: FaultCase | None    # None: no swept fault (the base scenario's, if any)
+    physics: Mapping[str, Any]       # the full [physics] table
+
+
+@dataclass(frozen=True)
+class ControllerEntry:
+    name: str
+    kind: str                  # passive or artifact
+    path: str | None = None    # absolute artifact path
+
+
+@dataclass(frozen=True)
+class Campaign:
+    name: str
+    file: str | None
+    description: str
+    base: dict                 # scenario data, paths absolute, uncertainty removed
+    model: str
+    controllers: tuple[ControllerEntry, ...]
+    points: tuple[Point, ...]
+    parameters: tuple[str, ...]
+    variants: tuple[Variant, ...]
+    road_keys: tuple[str, ...]
+    seed: int
+    notes: tuple[str, ...] = ()
+    worst_logs: int = 0
+    worst_by: str = "peak_body_acceleration"
+    passive_variants: tuple[Variant, ...] | None = None   # None: the passive runs every variant
+
+    def variants_for(self, ctl: ControllerEntry) -> tuple[Variant, ...]:
+        """The variants ``ctl`` runs: all, but the passive one folds the fault cases it cannot feel."""
+        if ctl.kind == "passive" and self.passive_variants is not None:
+            return self.passive_variants
+        return self.variants
+
+    @property
+    def n_batches(self) -> int:
+        return sum(len(self.variants_for(ctl)) for ctl in self.controllers)
+
+    @property
+    def n_simulations(self) -> int:
+        return self.n_batches * len(self.points)
+
+
+def load_campaign(path: str | Path, synth_dir: Path | None = None) -> Campaign:
+    return parse_campaign(load_toml(path), name=Path(path).stem, file=str(path), synth_dir=synth_dir)
+
+
+def parse_campaign(data: Mapping[str, Any], name: str = "campaign", file: str | None = None,
+                   synth_dir: Path | None = None) -> Campaign:
+    """Validate a campaign and expand it into controllers, points and variants.
+
+    Design specs among the controllers are synthesized here, once (into
+    ``synth_dir``, default a temporary directory), so batches only read artifacts.
+    """
+    top = Table(data, "", file)
+    base_dir = Path(file).resolve().parent if file else Path.cwd()
+    description = top.get("description", str, "")
+    seed = top.get("seed", int, 0)
+    if seed < 0:
+        raise top.error("seed", f"must be >= 0, got {seed}")
+    base, base_file = _base(top, base_dir, file)
+    model = base["model"]["name"]
+    try:
+        scenario = parse_scenario({**base, "controller": {**base["controller"], "kind": "passive"}}, name, base_file)
+    except SuspensionSimError as exc:
+        raise SuspensionSimError(exc.message, file=exc.file or file, key=exc.key) from None
+    uncertainty = dict(base["model"].pop("uncertainty", {}) or {})
+
+    raw_ctl = top.get("controllers", list, [])
+    if not all(isinstance(c, str) for c in raw_ctl):
+        raise top.error("controllers", "must be a list of strings (artifact or spec paths, \"passive\", \"lqr\")")
+    baselines = top.get("baselines", bool, True)
+    notes: list[str] = []
+    controllers = _controllers(raw_ctl, baselines, model, base_dir, file, synth_dir, notes)
+    if not controllers:
+        raise top.error("controllers", "empty sweep: no controller")
+
+    points_tab = top.table("points")
+    points, params = _points(points_tab, model, scenario.parameters, uncertainty, controllers, seed, file)
+    roads_tab = top.table("roads")
+    faults_tab = top.table("faults")
+    physics_tab = top.table("physics")
+    variants, road_keys = _variants(base, roads_tab, faults_tab, physics_tab, file)
+    worst_logs = top.get("worst_logs", int, 0)
+    worst_by = top.get("worst_by", str, "peak_body_acceleration", choices=WORST_METRICS)
+    top.done()
+    for v in variants:   # validate every road, fault and physics combination before running any
+        data_v = scenario_data(base, v, PASSIVE)
+        try:
+            parse_scenario(data_v, name, base_file)
+        except SuspensionSimError as exc:
+            raise SuspensionSimError(exc.message, file=file, key=_campaign_key(exc.key)) from None
+    passive_variants = None
+    if any(ctl.kind == "passive" for ctl in controllers):
+        passive_variants = _passive_variants(base, variants, points, name, base_file)
+        folded = len(variants) - len(passive_variants)
+        if folded:
+            notes.append(f"passive: its {len(variants)} road/fault/physics case(s) run as {len(passive_variants)}: "
+                         f"with no command and no static force a fault cannot change it (its rows have an empty "
+                         f"fault_actuator)")
+    c = Campaign(name, file, description, base, model, tuple(controllers), tuple(points), params, tuple(variants),
+                 road_keys, seed, tuple(notes), worst_logs, worst_by,
+                 None if passive_variants is None else tuple(passive_variants))
+    check_worst(c, worst_logs, key="worst_logs")
+    return c
+
+
+PASSIVE = ControllerEntry("passive", "passive")
+
+
+def check_worst(c: Campaign, n: int, key: str = "worst_logs") -> None:
+    """Raise the one-line error for a worst-log count ``n`` that cannot be honoured."""
+    file = c.file if key == "worst_logs" else None   # a command-line flag is not in the file
+    if n < 0:
+        raise SuspensionSimError(f"must be >= 0, got {n}", file=file, key=key)
+    noise = np.atleast_1d(np.asarray(c.base["controller"].get("noise", 0.0), float))
+    if n and np.any(noise != 0):
+        raise SuspensionSimError("cannot log single runs of a campaign with measurement noise (the noise is "
+                                 "drawn for the whole batch, so a run alone would not reproduce its row)",
+                                 file=file, key=key)
+
+
+def _passive_variants(base, variants, points, name, base_file) -> list[Variant]:
+    """``variants`` with every fault case the passive suspension cannot feel replaced by the fault-free
+    case, without repeats (see the module docstring)."""
+    out: list[Variant] = []
+    for v in variants:
+        if v.faults and not _passive_feels(base, v, points, name, base_file):
+            v = replace(v, faults=(), fault_label=None)
+        if v not in out:
+            out.append(v)
+    return out
+
+
+def _passive_feels(base, v: Variant, points, name, base_file) -> bool:
+    """Whether a fault of ``v`` changes the passive run: only by removing a static force it has."""
+    if not any(f.get("static", False) for f in v.faults):
+        return False   # a derated command of 0 is 0: only the static force could change
+    s = parse_scenario(scenario_data(base, v, PASSIVE), name, base_file)
+    models = [compile_model(s.model, dict(sorted(p.values.items())), s.physics) for p in points]
+    return static_force_lost(v.faults, models)
+
+
+def static_force_lost(faults, models) -> bool:
+    """Whether ``faults`` (fault tables) remove a non-zero static strut force of any of ``models``.
+
+    A fault with ``static = true`` and efficiency ``e`` scales the static force (the feedforward) by
+    ``e``; the passive variant's springs carry the weight, so its feedforward is 0 and nothing is lost.
+    """
+    for f in faults:
+        if not f.get("static", False) or f.get("efficiency", 0.0) == 1.0:
+            continue
+        for m in models:
+            if m.feedforward[list(m.actuators).index(f["actuator"])] != 0.0:
+                return True
+    return False
+
+
+def _campaign_key(key: str | None) -> str | None:
+    """A scenario key of a variant, as the campaign table that set it."""
+    if key is None:
+        return None
+    for prefix, table in (("road", "roads"), ("fault", "faults")):
+        if key == prefix or key.startswith(prefix + ".") or key.startswith(prefix + "["):
+            return table + (key[len(prefix):] if prefix == "road" else "")
+    return key
+
+
+def _base(top: Table, base_dir: Path, file) -> tuple[dict, str | None]:
+    """The base scenario's data, with every path made absolute."""
+    # [physics] is the campaign's own table (scalars override, lists sweep): see _variants
+    inline = {k: top.raw(k) for k in ("model", "actuator", "road", "timing", "controller", "fault")
+              if top.has(k)}
+    if top.has("scenario"):
+        path = (base_dir / top.get("scenario", str)).resolve()
+        data = load_toml(path)
+        data.pop("description", None)
+        for k, v in inline.items():   # inline tables override the base scenario's, key by key
+            if k == "fault" or not isinstance(v, Mapping):
+                data[k] = copy.deepcopy(v)
+            else:
+                data[k] = {**(data.get(k) or {}), **copy.deepcopy(v)}
+        sdir = path.parent
+        sfile = str(path)
+    else:
+        if "model" not in inline:
+            raise top.error("scenario", "missing: a base scenario path or inline [model], [road], [timing] tables")
+        data = copy.deepcopy(inline)
+        sdir, sfile = base_dir, file
+    ctl = dict(data.get("controller") or {})
+    ctl.pop("kind", None)
+    ctl.pop("path", None)
+    ctl.pop("damping", None)
+    data["controller"] = ctl
+    road = dict(data.get("road") or {"kind": "none"})
+    if road.get("kind") == "csv" and "path" in road:
+        road["path"] = str((sdir / road["path"]).resolve())
+    data["road"] = road
+    data.setdefault("timing", {})
+    data["model"] = dict(data["model"])
+    return data, sfile
+
+
+def _controllers(raw, baselines, model, base_dir, file, synth_dir, notes) -> list[ControllerEntry]:
+    entries: list[ControllerEntry] = []
+    wanted = list(raw)
+    if baselines:
+        wanted += [b for b in ("passive", "lqr") if b not in wanted]
+    lqr = REPO_CONTROLLERS / f"{model.replace('-', '_')}_lqr.json"
+    for i, c in enumerate(wanted):
+        key = f"controllers[{i}]" if i < len(raw) else "baselines"
+        if c == "passive":
+            entries.append(ControllerEntry("passive", "passive"))
+            continue
+        if c == "lqr":
+            if not lqr.is_file():
+                if i < len(raw):
+                    raise SuspensionSimError(f"no LQR artifact for model {model!r} ({lqr.name})", file=file, key=key)
+                notes.append(f"no LQR baseline for {model} ({lqr.name} not found)")
+                continue
+            path = lqr
+        else:
+            path = (base_dir / c).resolve()
+            if not path.is_file():
+                raise SuspensionSimError("file not found", file=str(path), key=key)
+        if path.suffix == ".toml":
+            path = _synthesize(path, synth_dir)
+        art = load_artifact(path)
+        if art.plant != model:
+            raise SuspensionSimError(f"artifact is for plant {art.plant!r}, the campaign's model is {model!r}",
+                                     file=str(path), key=key)
+        name = art.name if art.name else path.stem
+        if any(e.name == name for e in entries):
+            continue
+        entries.append(ControllerEntry(name, "artifact", str(path)))
+    return entries
+
+
+def _synthesize(spec_path: Path, synth_dir: Path | None) -> Path:
+    from ..design import run_design
+    from ..spec import load_spec
+    import tempfile
+
+    out_dir = Path(synth_dir) if synth_dir else Path(tempfile.mkdtemp(prefix="campaign-synth-"))
+    out = out_dir / f"{spec_path.stem}.json"
+    if not out.is_file() or out.stat().st_mtime < spec_path.stat().st_mtime:
+        run_design(load_spec(spec_path)).save(out)
+    return out
+
+
+def _number_list(t: Table, key: str, default, minimum=None) -> list[float]:
+    value = t.get(key, (list, float), default)
+    values = value if isinstance(value, list) else [value]
+    if not values:
+        raise t.error(key, "empty sweep")
+    out = []
+    for v in values:
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise t.error(key, f"must be numbers, got {v!r}")
+        if minimum is not None and not v > minimum:
+            raise t.error(key, f"must be > {minimum:g}, got {v!r}")
+        out.append(float(v))
+    return out
+
+
+def _points(t: Table, model, overrides, uncertainty, controllers, seed, file):
+    nominal = nominal_values(model, overrides)
+    spec = t.raw("uncertainty", None)
+    if spec is not None and not isinstance(spec, Mapping):
+        raise t.error("uncertainty", "must be a table {parameter = half-range or [low, high]}")
+    spec = dict(spec) if spec is not None else uncertainty
+    if not spec:
+        arts = [c for c in controllers if c.kind == "artifact"]
+        spec = dict(load_artifact(arts[0].path).uncertainty) if arts else {}
+    try:
+        box = polytope(model, nominal, spec, "points.uncertainty")
+    except SuspensionSimError as exc:
+        raise SuspensionSimError(exc.message, file=file, key=exc.key) from None
+    want_nominal = t.get("nominal", bool, True)
+    want_vertices = t.get("vertices", bool, True)
+    interior = t.get("interior", int, 0)
+    if interior < 0:
+        raise t.error("interior", f"must be >= 0, got {interior}")
+    scale = _number_list(t, "scale", [], minimum=0.0) if t.has("scale") else []
+    beyond_tab = t.table("beyond")
+    beyond = {}
+    for p in list(beyond_tab.data):
+        if p not in nominal:
+            raise beyond_tab.error(p, f"unknown parameter {p!r} for model {model!r}")
+        beyond[p] = _number_list(beyond_tab, p, None, minimum=0.0)
+    beyond_tab.done()
+    t.done()
+    names = list(box.names) + [p for p in beyond if p not in box.names]
+
+    def dist(v):
+        return max((abs(v[n] / nominal[n] - 1) if nominal[n] else abs(v[n]) for n in names), default=0.0)
+
+    def label(v):
+        return ", ".join(f"{n}={v[n]:.4g}" for n in names)
+
+    points: list[Point] = []
+    if want_nominal:
+        points.append(Point("nominal", "nominal", dict(nominal), 0.0))
+    if want_vertices and box.names:
+        for i, v in enumerate(box.vertices()):
+            points.append(Point(f"vertex {i + 1} ({label(v)})", "vertex", v, dist(v)))
+    if interior:
+        if not box.names:
+            raise t.error("interior", "needs a polytope (points.uncertainty)")
+        for i, v in enumerate(box.samples(interior, seed)):
+            points.append(Point(f"interior {i + 1} ({label(v)})", "interior", v, dist(v)))
+    for s in scale:
+        if not box.names:
+            raise t.error("scale", "needs a polytope (points.uncertainty)")
+        for i, c in enumerate(itertools.product(*box.bounds.values())):
+            v = dict(nominal)
+            for n, x in zip(box.names, c):
+                v[n] = nominal[n] + s * (x - nominal[n])
+            if any(v[n] <= 0 for n in box.names):
+                raise t.error("scale", f"factor {s:g} puts a parameter at or below 0")
+            points.append(Point(f"scale {s:g} vertex {i + 1} ({label(v)})", "scaled", v, dist(v)))
+    for p, factors in beyond.items():
+        for f in factors:
+            v = dict(nominal)
+            v[p] = nominal[p] * f
+            points.append(Point(f"beyond {p} x{f:g} ({label(v)})", "beyond", v, dist(v)))
+    if not points:
+        raise SuspensionSimError("empty sweep: no parameter point (nominal, vertices, interior, scale, beyond)",
+                                 file=file, key="points")
+    return _distinct(points), tuple(names)
+
+
+def _distinct(points: list[Point]) -> list[Point]:
+    """One point per parameter set: a vertex at the nominal (the bench's M_s range starts there) is one
+    simulation, not two rows with one job key.  The first keeps its kind; its label names the others."""
+    out: dict[tuple, Point] = {}
+    for p in points:
+        key = tuple(sorted(p.values.items()))
+        q = out.get(key)
+        out[key] = p if q is None else replace(q, label=f"{q.label} = {p.label}")
+    return list(out.values())
+
+
+def _variants(base, roads: Table, faults: Table, physics: Table, file):
+    # roads
+    fixed, swept = {}, {}
+    for k in list(roads.data):
+        v = roads.raw(k)
+        if isinstance(v, list) and k != "amplitude_per_wheel":
+            if not v:
+                raise roads.error(k, "empty sweep")
+            swept[k] = v
+        else:
+            fixed[k] = v
+    roads.done()
+    road_base = {**base["road"], **fixed}
+    if "kind" in fixed and fixed["kind"] != base["road"].get("kind"):
+        road_base = dict(fixed)
+    road_keys = tuple(swept)
+    road_variants = []
+    for combo in itertools.product(*swept.values()):
+        sw = dict(zip(road_keys, combo))
+        road_variants.append(({**road_base, **sw}, sw))
+    # faults
+    if faults.data:
+        actuators = faults.get("actuator", list, ["all"])
+        if not actuators:
+            raise faults.error("actuator", "empty sweep")
+        if not all(isinstance(a, str) for a in actuators):
+            raise faults.error("actuator", "must be actuator names or \"all\"")
+        levels = _number_list(faults, "efficiency", [0.0])
+        times = _number_list(faults, "time", [0.0])
+        static = faults.get("static", bool, False)
+        include_none = faults.get("include_none", bool, False)
+        fault_variants = [((), None)] if include_none else []
+        names = get_model(base["model"]["name"]).actuators
+        for a, e, tt in itertools.product(actuators, levels, times):
+            if a != "all" and a not in names:
+                raise faults.error("actuator", f"unknown actuator {a!r}; this model has {', '.join(names)}")
+            targets = names if a == "all" else (a,)
+            fl = tuple({"actuator": n, "time": tt, "efficiency": e, "static": static} for n in targets)
+            fault_variants.append((fl, FaultCase(a, e, tt)))
+    else:
+        fault_variants = [(tuple(base.get("fault") or ()), None)]
+    faults.done()
+    # physics switches
+    phys_base = dict(base.get("physics") or {})
+    fixed_p, swept_p = {}, {}
+    for k in list(physics.data):
+        v = physics.raw(k)
+        if isinstance(v, list):
+            if not v:
+                raise physics.error(k, "empty sweep")
+            if k not in PHYSICS_SWITCHES:
+                raise physics.error(k, f"only {', '.join(PHYSICS_SWITCHES)} can be swept")
+            swept_p[k] = v
+        else:
+            fixed_p[k] = v
+    physics.done()
+    phys_variants = [{**phys_base, **fixed_p, **dict(zip(swept_p, c))} for c in itertools.product(*swept_p.values())]
+    variants = [Variant(r, rs, f, fl, p) for (r, rs), (f, fl), p in
+                itertools.product(road_variants, fault_variants, phys_variants)]
+    return variants, road_keys
+
+
+def scenario_data(base: dict, v: Variant, c: ControllerEntry) -> dict:
+    data = copy.deepcopy({k: val for k, val in base.items() if k != "fault"})
+    data["road"] = dict(v.road)
+    data["physics"] = dict(v.physics)
+    if v.faults:
+        data["fault"] = [dict(f) for f in v.faults]
+    ctl = dict(base.get("controller") or {})
+    ctl["kind"] = c.kind
+    if c.kind == "passive":   # the passive suspension: the thesis's springs and dampers, no force
+        data["model"] = {**data["model"], "variant": "passive"}
+    if c.kind == "artifact":
+        ctl["path"] = c.path
+    data["controller"] = ctl
+    return data
+
+
