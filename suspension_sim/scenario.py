@@ -1,4 +1,11 @@
-"""Scenario files (``scenarios/*.toml``): validated, then run as one batch.
+"""Scenario files (``scenarios/*.toml``): validated, built into a run, run as one batch.
+
+:func:`parse_scenario` checks every key into a :class:`Scenario` of typed
+parts (the controller's configuration, the road, the polytope, the loop's
+settings) and compiles nothing; :func:`build_run` is the one way from a
+scenario to a ready :class:`Run` (a model per simulation, the road's
+heights, the controller), which ``run``, campaigns, ``replay``, ``report``
+and ``linearity`` all use; :meth:`Run.simulate` runs it.
 
 Example (every key; paths are relative to the scenario file)::
 
@@ -185,7 +192,7 @@ def _physics(t: Table, passive: bool, force_limit, lag) -> PhysicsOptions:
     options = PhysicsOptions(
         unilateral_tyre=t.get("unilateral_tyre", bool, d.unilateral_tyre),
         travel_limits=t.get("travel_limits", bool, d.travel_limits),
-        travel_limit=t.get("travel_limit", float, None),
+        travel_limit=_positive(t, "travel_limit", None) if t.has("travel_limit") else None,
         actuator_force_limit=force_limit, actuator_lag=lag, passive=passive,
         integrator=t.get("integrator", str, "RK4", choices=("RK4", "Euler", "implicit", "implicitfast")),
         timestep=_positive(t, "timestep", 2e-4))

@@ -127,11 +127,11 @@ def test_failed_run_log_is_not_replayable(tmp_path, capsys):
 
 
 def test_a_run_that_raises_still_leaves_a_log(tmp_path, monkeypatch, capsys):
-    import suspension_sim.cli.run as cli_run
+    import suspension_sim.scenario as scenario_module
 
     def boom(*a, **k):
         raise RuntimeError("solver exploded")
-    monkeypatch.setattr(cli_run, "run_batch", boom)
+    monkeypatch.setattr(scenario_module, "run_batch", boom)   # what Run.simulate calls
     sc = _short_copy(REPO / "scenarios" / "quarter_step_lqr_20.toml", tmp_path)
     with pytest.raises(RuntimeError, match="solver exploded"):
         main(["run", str(sc), "-o", str(tmp_path / "f.mcap"), "-q"])

@@ -161,6 +161,7 @@ BAD = {
     "unknown controller kind": (_sub('kind = "artifact"', 'kind = "magic"'), ["controller.kind", "'magic'"]),
     "unknown road kind": (_sub('kind = "step"', 'kind = "wavy"'), ["road.kind", "'wavy'"]),
     "unknown integrator": (BASE + '[physics]\nintegrator = "leapfrog"\n', ["physics.integrator", "'leapfrog'"]),
+    "negative travel limit": (BASE + "[physics]\ntravel_limit = -0.05\n", ["physics.travel_limit", "must be > 0"]),
     "wrong type": (_sub("duration = 0.1", 'duration = "long"'), ["timing.duration", "'long'"]),
     "negative duration": (_sub("duration = 0.1", "duration = -1.0"), ["timing.duration", "must be > 0"]),
     "negative noise": (_sub('kind = "artifact"', 'kind = "artifact"\nnoise = -0.1'), ["controller.noise"]),
