@@ -48,7 +48,7 @@ import json
 import os
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))   # run from a checkout, installed or not
@@ -278,8 +278,9 @@ def throughput(name: str, after: dict[str, float], jobs_max: int | None = None, 
     sims = 0
     for job in todo:
         for when, step in (("before", BEFORE), ("after", after[model])):
-            j = copy.deepcopy(job)
-            j["data"].setdefault("physics", {})["timestep"] = step
+            data = copy.deepcopy(dict(job.data))
+            data.setdefault("physics", {})["timestep"] = step
+            j = replace(job, data=data)
             start = time.process_time()
             rows = cp.run_job(j)
             cpu[when] += time.process_time() - start
