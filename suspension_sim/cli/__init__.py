@@ -1,17 +1,25 @@
 """``suspension-sim`` command line: one module per subcommand.
 
 Each subcommand module has ``register(subparsers)`` and ``run(args) -> int``.
-Expected errors print one ``error: ...`` line and exit with code 2.
+Expected errors print one ``error: ...`` line and exit with code 2.  SIGINT
+and SIGTERM, at any moment (imports included: the subcommands are imported
+once the handlers are in place), end the command with one line and exit code
+130 (SIGINT) or 143 (SIGTERM); both raise ``KeyboardInterrupt``, so every
+"keep what was simulated" path treats them alike.  Files are written
+atomically (:mod:`suspension_sim.files`), so an interrupted command leaves
+either a complete file or the previous one.
 """
 from __future__ import annotations
 
 import argparse
+import errno
+import io
 import os
+import signal
 import sys
 
 from .. import __version__
 from ..errors import SuspensionSimError
-from . import campaign, import_controller, inspect, linearity, replay, report, reproduce, run, synth
 
 DESCRIPTION = """\
 Active-suspension controllers designed with LMIs, run closed loop in MuJoCo physics.
@@ -29,38 +37,89 @@ Shipped specs, scenarios and campaigns run by name from any folder, e.g.
   suspension-sim run bench_sof_15s
 Logs open in Foxglove with the shipped layout (layouts/suspension_sim.foxglove.json)."""
 
-SUBCOMMANDS = (synth, import_controller, reproduce, run, linearity, inspect, campaign, replay, report)
+SUBCOMMANDS = ("synth", "import_controller", "reproduce", "run", "linearity", "inspect", "campaign", "replay", "report")
+EXIT_ERROR = 2
+EXIT_SIGNAL = {signal.SIGINT: 130, signal.SIGTERM: 143}   # 128 + the signal number, as shells report it
+#: OS errors that are the user's environment, not a bug: one line, like any expected error.
+ENVIRONMENT_ERRORS = (errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EACCES, errno.EPERM, errno.EFBIG, errno.EIO)
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse, with a usage error as one ``error: ...`` line like every other expected error."""
+
+    def error(self, message: str):
+        self.exit(EXIT_ERROR, f"error: {self.prog}: {message} (see {self.prog} --help)\n")
 
 
 def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="suspension-sim", description=DESCRIPTION,
+    import importlib
+
+    from .. import budget
+
+    p = _Parser(prog="suspension-sim", description=DESCRIPTION,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    p.add_argument(budget.OPTION, type=_positive_int, metavar="N",
+                   help=f"refuse a run that would record more than N values (samples x signals x "
+                        f"simulations; default {budget.DEFAULT_LIMIT:.0e}, or ${budget.ENVIRONMENT})")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for module in SUBCOMMANDS:
-        module.register(sub)
+    for name in SUBCOMMANDS:
+        importlib.import_module(f"{__name__}.{name}").register(sub)
     return p
 
 
-def main(argv: list[str] | None = None) -> int:
-    args = parser().parse_args(argv)
-    stdout, sys.stdout = sys.stdout, _ReaderMayLeave(sys.stdout)
+def _positive_int(text: str) -> int:
     try:
-        return args.run(args)
-    except SuspensionSimError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("error: interrupted", file=sys.stderr)
-        return 130
-    finally:
-        sys.stdout.flush()      # here, where a reader that left is not an error
-        sys.stdout = stdout
+        value = int(float(text))
+    except (ValueError, OverflowError):
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    return value
+
+
+class _Signals:
+    """SIGINT and SIGTERM as ``KeyboardInterrupt`` while a command runs, remembering which came first."""
+
+    def __init__(self):
+        self.first: int | None = None
+        self._saved: dict[int, object] = {}
+
+    def __enter__(self) -> "_Signals":
+        if _main_thread():
+            for s in EXIT_SIGNAL:
+                self._saved[s] = signal.signal(s, self._raise)
+        return self
+
+    def _raise(self, signum, frame):
+        if self.first is None:
+            self.first = signum
+        raise KeyboardInterrupt
+
+    def ignore(self) -> None:
+        """From here on the command is ending: a second signal must not interrupt its last line."""
+        for s in self._saved:
+            signal.signal(s, signal.SIG_IGN)
+
+    def code(self, code: int) -> int:
+        """A subcommand's 130 (it kept what was simulated) is 143 if SIGTERM stopped it."""
+        if code == EXIT_SIGNAL[signal.SIGINT] and self.first is not None:
+            return EXIT_SIGNAL[self.first]
+        return code
+
+    def __exit__(self, *exc) -> None:
+        for s, handler in self._saved.items():
+            signal.signal(s, handler)
+
+
+def _main_thread() -> bool:
+    import threading
+    return threading.current_thread() is threading.main_thread()
 
 
 class _ReaderMayLeave:
-    """stdout for ``suspension-sim ... | head``: when the reader leaves, the rest of the
-    output goes to the null device and the command still finishes its work (writes its log).
+    """stdout for ``suspension-sim ... | head``: once the reader has left, output goes to /dev/null and the
+    command carries on (its log is still written), instead of stopping at the next print.
 
     Unbuffered output (``PYTHONUNBUFFERED``) meets the closed pipe at the next print, which
     must not end the run before its files are written.
@@ -73,20 +132,88 @@ class _ReaderMayLeave:
         try:
             return self._stream.write(text)
         except BrokenPipeError:
-            self._to_null()
+            self._to_devnull()
             return len(text)
 
     def flush(self) -> None:
         try:
             self._stream.flush()
         except BrokenPipeError:
-            self._to_null()
+            self._to_devnull()
 
-    def _to_null(self) -> None:
+    def _to_devnull(self) -> None:
         os.dup2(os.open(os.devnull, os.O_WRONLY), self._stream.fileno())
 
     def __getattr__(self, name):
         return getattr(self._stream, name)
+
+
+def main(argv: list[str] | None = None) -> int:
+    stdout = sys.stdout
+    if isinstance(stdout, io.TextIOBase) and _has_fd(stdout):
+        sys.stdout = _ReaderMayLeave(stdout)
+    try:
+        return _main(argv)
+    finally:
+        try:
+            sys.stdout.flush()   # here, where a reader that left is not an error
+        except (OSError, ValueError):
+            pass
+        sys.stdout = stdout
+
+
+def _has_fd(stream) -> bool:
+    try:
+        stream.fileno()
+        return True
+    except (OSError, ValueError, io.UnsupportedOperation):
+        return False
+
+
+def _main(argv: list[str] | None) -> int:
+    with _Signals() as signals:
+        try:
+            try:
+                try:
+                    args = parser().parse_args(argv)
+                except SystemExit as exc:   # --help, --version, or a usage error (printed): its code
+                    return exc.code if isinstance(exc.code, int) else EXIT_ERROR
+                _apply_limit(args)
+                code = signals.code(args.run(args))
+            finally:
+                signals.ignore()
+        except KeyboardInterrupt:
+            print("error: interrupted", file=sys.stderr)
+            return EXIT_SIGNAL[signals.first or signal.SIGINT]
+        except SuspensionSimError as exc:
+            print(f"error: {_one_line(str(exc))}", file=sys.stderr)
+            return EXIT_ERROR
+        except MemoryError:
+            print("error: out of memory (the run is too large for this machine)", file=sys.stderr)
+            return EXIT_ERROR
+        except BrokenPipeError:   # `suspension-sim ... | head`: the reader left, which is not an error
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())   # nothing more to flush at exit
+            return 0
+        except OSError as exc:
+            if exc.errno not in ENVIRONMENT_ERRORS:
+                raise
+            where = f"{exc.filename}: " if exc.filename else ""
+            print(f"error: {where}{exc.strerror or exc}", file=sys.stderr)
+            return EXIT_ERROR
+        return code
+
+
+def _apply_limit(args) -> None:
+    """``--max-values``: in the environment, so campaign workers (other processes) see it too."""
+    from .. import budget
+    if args.max_values is not None:
+        os.environ[budget.ENVIRONMENT] = str(args.max_values)
+
+
+def _one_line(text: str) -> str:
+    """An error message is one line, whatever a library put in it."""
+    lines = [line.strip() for line in text.splitlines() if line.strip()]
+    return " ".join(lines) if len(lines) <= 3 else " ".join(lines[:3]) + " ..."
 
 
 if __name__ == "__main__":
