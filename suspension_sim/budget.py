@@ -1,12 +1,15 @@
 """Bounded work: a run's size is estimated before anything is allocated.
 
-A run records ``samples x signals x simulations`` numbers (8 bytes each);
-past :data:`DEFAULT_LIMIT` values it is refused with a one-line error that
-gives the estimate and how to raise the limit: ``suspension-sim --max-values N``
-on the command line, or the environment variable ``SUSPENSION_SIM_MAX_VALUES``
-(which campaign workers inherit).  The default, 2e8 values (1.6 GB for one
-copy of the records), is about a 30-minute full-car run at a 1 ms control
-step over 17 simulations; the shipped scenarios use well under 1% of it.
+A run records ``samples x signals x simulations`` numbers (8 bytes each),
+and MuJoCo takes ``physics steps x simulations`` steps.  Past the limit,
+:data:`DEFAULT_LIMIT` (2e8) of either, the run is refused with a one-line
+error that gives the estimate and how to raise the limit:
+``suspension-sim --max-values N`` on the command line, or the environment
+variable ``SUSPENSION_SIM_MAX_VALUES`` (which campaign workers inherit).
+2e8 values are 1.6 GB for one copy of the records, about a 3-hour quarter-car
+run at a 1 ms control step over 9 simulations; 2e8 physics steps are about
+47 minutes of MuJoCo on this project's 2-core machine (14 us per quarter-car
+step).  The shipped scenarios use under 1% of either.
 """
 from __future__ import annotations
 
@@ -48,3 +51,22 @@ def check(samples: float, signals: float, simulations: float = 1, *, what: str =
             f"= {estimate:.3g} values, past the limit of {cap:.3g}; raise it with {OPTION} N "
             f"(or {ENVIRONMENT})", file=file, key=key)
     return int(estimate)
+
+
+def check_steps(steps: float, simulations: float = 1, *, what: str = "the run", file: str | None = None,
+                key: str | None = None) -> int:
+    """``steps * simulations`` MuJoCo steps, or a one-line error past :func:`limit`."""
+    estimate = float(steps) * float(simulations)
+    cap = limit()
+    if not estimate <= cap:
+        raise SuspensionSimError(
+            f"{what} would take {steps:.4g} physics steps x {simulations:.4g} simulation(s) = {estimate:.3g} "
+            f"MuJoCo steps, past the limit of {cap:.3g}; raise it with {OPTION} N (or {ENVIRONMENT})",
+            file=file, key=key)
+    return int(estimate)
+
+
+def signals(compiled) -> int:
+    """How many numbers per sample a simulation of ``compiled`` records (the runner's and log's arrays)."""
+    m = compiled.model
+    return 2 * (m.nq + m.nv + m.na) + len(compiled.states) + 6 * m.nu

@@ -21,6 +21,9 @@ from .errors import SuspensionSimError
 #: The upper bound of a count when the caller gives none: a list of this many
 #: simulations, samples or grid points is already far past a reasonable run.
 MAX_COUNT = 1_000_000
+#: The longest time a file may give (s, 11.6 days): durations, fault and start times.  Far past any
+#: run, and small enough that every time is a valid nanosecond stamp (int64) in a log.
+MAX_SECONDS = 1e6
 
 
 def read_text(path: str | Path, what: str = "file") -> str:

@@ -137,8 +137,34 @@ def resolve(model: str, overrides: Mapping[str, float] | None = None,
             raise SuspensionSimError(
                 f"unknown parameter {key!r} for model {model!r}; known: {', '.join(values)}",
                 key=f"{key_prefix}.{key}")
-        values[key] = check_value(model, key, value, key_prefix)
+        values[key] = check_range(model, key, value, key_prefix)
     return values
+
+
+#: A parameter more than this factor away from its nominal value (either way) is refused: a mass of
+#: 1e300 kg or 1e-300 kg is a typo, and MuJoCo cannot build the model.
+RANGE_FACTOR = 1e6
+
+
+def is_efficiency(key: str) -> bool:
+    return key == "actuator_efficiency" or key.startswith("efficiency_")
+
+
+def check_range(model: str, key: str, value, key_prefix: str = "plant.parameters") -> float:
+    """:func:`check_value`, and within the physical range: efficiencies in [0, 1], other values within
+    :data:`RANGE_FACTOR` of their nominal value."""
+    value = check_value(model, key, value, key_prefix)
+    where = f"{key_prefix}.{key}"
+    if is_efficiency(key):
+        if value > 1:
+            raise SuspensionSimError(f"an efficiency is in [0, 1], got {value:g}", key=where)
+        return value
+    param = PARAMETER_SETS[model].get(key)
+    nominal = abs(param.value) if param else 0.0
+    if nominal > 0 and not nominal / RANGE_FACTOR <= abs(value) <= nominal * RANGE_FACTOR:
+        raise SuspensionSimError(f"{value:g} is more than {RANGE_FACTOR:g} times away from the nominal "
+                                 f"{param.value:g} {param.unit}", key=where)
+    return value
 
 
 def check_value(model: str, key: str, value, key_prefix: str = "plant.parameters") -> float:

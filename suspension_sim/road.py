@@ -48,6 +48,7 @@ from typing import Any, Protocol
 import numpy as np
 from scipy.fft import irfft, next_fast_len
 
+from . import budget
 from .config import Table
 from .errors import SuspensionSimError
 
@@ -412,7 +413,7 @@ def _parse_none(table: Table, wheels: WheelGeometry, base_dir: Path) -> Road:
 
 def _parse_step(table: Table, wheels: WheelGeometry, base_dir: Path) -> Road:
     amplitude = _per_wheel(table, "amplitude", wheels)
-    time = table.get("time", float, 0.0)
+    time = _number(table, "time", 0.0, minimum=0.0)
     speed = _speed(table, required=False)
     if table.get("delay_rear", bool, False):
         if speed is None:
@@ -430,13 +431,13 @@ def _parse_square(table: Table, wheels: WheelGeometry, base_dir: Path) -> Road:
     amplitude = _number(table, "amplitude", 0.02, minimum=0.0, strict=True)
     frequency = _number(table, "frequency", 1 / 3, minimum=0.0, strict=True)
     lag = _number(table, "lag", 0.01, minimum=0.0)
-    time = table.get("time", float, 0.0)
+    time = _number(table, "time", 0.0, minimum=0.0)
     symmetric = table.get("symmetric", bool, False)
     return SquareRoad(amplitude, frequency, lag, time, symmetric, wheels.n)
 
 
 def _parse_bump(table: Table, wheels: WheelGeometry, base_dir: Path) -> Road:
-    amplitude = table.get("amplitude", float)
+    amplitude = _number(table, "amplitude")
     speed = _speed(table, required=True)
     length = _number(table, "length", 2.0, minimum=0.0, strict=True)
     width = _number(table, "width", 0.5, minimum=0.0, strict=True)
@@ -466,9 +467,7 @@ def _parse_iso8608(table: Table, wheels: WheelGeometry, base_dir: Path) -> Road:
     road_class = table.get("class", str, choices=tuple(ISO_CLASSES))
     speed = _speed(table, required=True)
     duration = _number(table, "duration", minimum=0.0, strict=True)
-    seed = table.get("seed", int, 0)
-    if seed < 0:
-        raise table.error("seed", f"must be >= 0, got {seed}")
+    seed = table.count("seed", 0, maximum=2 ** 63 - 1)
     n_min = _number(table, "n_min", 0.011, minimum=0.0, strict=True)
     n_max = _number(table, "n_max", 2.83, minimum=0.0, strict=True)
     if n_max <= n_min:
@@ -477,6 +476,8 @@ def _parse_iso8608(table: Table, wheels: WheelGeometry, base_dir: Path) -> Road:
     gd0 = iso8608_gd0(road_class)
     lateral, track = wheels.tracks()
     length = speed * duration + (max(wheels.x) - min(wheels.x))
+    budget.check(length * _ISO_POINTS_PER_WAVE * n_max, len(wheels.tracks()[0]), what="the ISO 8608 road profile",
+                 file=table.file, key=table.key("duration"))   # before its arrays exist
     streams = np.random.SeedSequence(seed).spawn(len(lateral))
     built = [iso8608_profile(gd0, waviness, (n_min, n_max), length, np.random.default_rng(s))
              for s in streams]

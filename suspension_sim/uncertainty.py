@@ -18,7 +18,7 @@ from typing import Mapping
 import numpy as np
 
 from .errors import SuspensionSimError
-from .parameters import check_value
+from .parameters import check_range, check_value
 
 
 @dataclass(frozen=True)
@@ -68,15 +68,16 @@ def polytope(model: str, nominal: Mapping[str, float],
         if isinstance(value, (list, tuple)):
             if len(value) != 2:
                 raise SuspensionSimError(f"must be a half-range or [low, high], got {value!r}", key=key)
-            low, high = (check_value(model, name, v, key_prefix) for v in value)
+            low, high = (check_range(model, name, v, key_prefix) for v in value)
         else:
             half = check_value(model, name, value, key_prefix)
             low, high = nominal[name] * (1 - half), nominal[name] * (1 + half)
             try:
-                check_value(model, name, low, key_prefix)
+                check_range(model, name, low, key_prefix)
+                check_range(model, name, high, key_prefix)
             except SuspensionSimError:
-                raise SuspensionSimError(f"half-range {half:g} puts the low vertex at {low:g}; give [low, high] "
-                                         "or a half-range below 1", key=key) from None
+                raise SuspensionSimError(f"half-range {half:g} puts the vertices at {low:g} and {high:g}; give "
+                                         "[low, high] or a half-range below 1", key=key) from None
         if not low <= high:
             raise SuspensionSimError(f"low {low:g} is above high {high:g}", key=key)
         bounds[name] = (low, high)

@@ -13,10 +13,24 @@ DEFAULT_AMPLITUDES = (0.001, 0.005, 0.01, 0.02, 0.03, 0.04, 0.05, 0.06, 0.08, 0.
 def register(sub) -> None:
     p = sub.add_parser("linearity", help="sweep a road step's amplitude on a scenario's nominal model and controller")
     p.add_argument("scenario", help="scenario file (its model, physics and controller are used; its road is not)")
-    p.add_argument("--amplitudes", type=float, nargs="+", default=list(DEFAULT_AMPLITUDES), help="step heights (m)")
-    p.add_argument("--tolerance", type=float, default=1e-3,
+    p.add_argument("--amplitudes", type=positive_number, nargs="+", default=list(DEFAULT_AMPLITUDES),
+                   help="step heights (m), each > 0 and at most 1 m")
+    p.add_argument("--tolerance", type=positive_number, default=1e-3,
                    help="relative departure from the linear loop that counts as nonlinear")
     p.set_defaults(run=run)
+
+
+def positive_number(text: str) -> float:
+    """A finite number in (0, 1]: a step height in metres, or a relative tolerance."""
+    import argparse
+    import math
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not (math.isfinite(value) and 0 < value <= 1):
+        raise argparse.ArgumentTypeError(f"must be a finite number in (0, 1], got {text!r}")
+    return value
 
 
 def run(args) -> int:

@@ -69,7 +69,13 @@ def _only_progress(lines) -> bool:
     return all(line.startswith(allowed) for line in lines[:-1])
 
 
-def run_corpus(cases, out: Path, timeout: float = 120.0, env=None) -> tuple[Counter, list]:
+def run_corpus(cases, out: Path, timeout: float = 120.0, env=None, workers: int = 1) -> tuple[Counter, list]:
+    """Every case through the CLI, in ``workers`` worker processes; the verdict counts and the bad cases."""
+    if workers > 1:
+        from concurrent.futures import ThreadPoolExecutor
+        with ThreadPoolExecutor(workers) as pool:
+            parts = list(pool.map(lambda i: run_corpus(cases[i::workers], out, timeout, env), range(workers)))
+        return sum((c for c, _ in parts), Counter()), [b for _, bad in parts for b in bad]
     out.mkdir(parents=True, exist_ok=True)
     worker = Worker(env or dict(os.environ))
     counts, bad = Counter(), []
