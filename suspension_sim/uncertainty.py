@@ -74,10 +74,10 @@ def polytope(model: str, nominal: Mapping[str, float],
             low, high = nominal[name] * (1 - half), nominal[name] * (1 + half)
             try:
                 check_range(model, name, low, key_prefix)
-                check_range(model, name, high, key_prefix)
             except SuspensionSimError:
-                raise SuspensionSimError(f"half-range {half:g} puts the vertices at {low:g} and {high:g}; give "
-                                         "[low, high] or a half-range below 1", key=key) from None
+                raise SuspensionSimError(f"half-range {half:g} puts the low vertex at {low:g}; give [low, high] "
+                                         "or a half-range below 1", key=key) from None
+            check_range(model, name, high, key_prefix)
         if not low <= high:
             raise SuspensionSimError(f"low {low:g} is above high {high:g}", key=key)
         bounds[name] = (low, high)
