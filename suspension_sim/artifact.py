@@ -16,7 +16,9 @@ from typing import Any
 
 import numpy as np
 
+from .config import check_array, read_text
 from .errors import SuspensionSimError
+from .files import write_text
 from .verification import Verification
 
 FORMAT = "suspension_sim.artifact"
@@ -67,21 +69,14 @@ class Artifact:
         return _finite(body)
 
     def save(self, path: str | Path) -> None:
-        path = Path(path)
-        try:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            path.write_text(json.dumps(self.to_json(), indent=1) + "\n")
-        except OSError as exc:
-            raise SuspensionSimError(f"cannot write artifact ({exc.strerror})", file=str(path)) from None
+        write_text(path, json.dumps(self.to_json(), indent=1) + "\n")   # complete, or the previous file
 
 
 def load_artifact(path: str | Path) -> Artifact:
     path = Path(path)
     try:
-        data = json.loads(path.read_text())
-    except FileNotFoundError:
-        raise SuspensionSimError("file not found", file=str(path)) from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        data = json.loads(read_text(path, "a JSON artifact"))
+    except (json.JSONDecodeError, RecursionError) as exc:
         raise SuspensionSimError(f"not a JSON artifact ({exc})", file=str(path)) from None
     return from_json(data, str(path))
 
@@ -97,11 +92,62 @@ def from_json(data: Any, file: str | None = None) -> Artifact:
     if missing:
         raise SuspensionSimError("missing field", file=file, key=missing[0])
     body = {k: v for k, v in data.items() if k in names}
+    _check(body, file)
     for key in ("states", "actuators", "measured"):
         if body.get(key) is not None:
             body[key] = tuple(body[key])
-    body["verification"] = Verification.from_json(body["verification"])
+    try:
+        body["verification"] = Verification.from_json(body["verification"])
+    except (KeyError, TypeError, ValueError, AttributeError) as exc:
+        raise SuspensionSimError(f"malformed verification record ({type(exc).__name__}: {exc})"[:200],
+                                 file=file, key="verification") from None
     return Artifact(**body)
+
+
+#: A gain entry past this (N per m, N per m/s) is a corrupt file, not a design: the stiffest shipped
+#: gain is below 1e7.
+MAX_GAIN = 1e12
+
+
+def _check(body: dict, file: str | None) -> None:
+    """Shapes, finiteness and signal names, so a corrupt artifact fails here, in one line, not in the loop."""
+    def names(key, known=None, optional=False):
+        v = body.get(key)
+        if v is None and optional:
+            return None
+        if not isinstance(v, list) or not v or not all(isinstance(n, str) for n in v):
+            raise SuspensionSimError(f"must be a list of names, got {v!r:.60}", file=file, key=key)
+        bad = [n for n in v if known is not None and n not in known]
+        if bad:
+            raise SuspensionSimError(f"unknown state {bad[0]!r}; the artifact's states: {', '.join(known)}",
+                                     file=file, key=key)
+        return v
+    for key in ("name", "method", "plant", "norm"):
+        if not isinstance(body.get(key), str):
+            raise SuspensionSimError(f"must be a string, got {body.get(key)!r:.60}", file=file, key=key)
+    states, actuators = names("states"), names("actuators")
+    measured = names("measured", states, optional=True)
+    dynamic = isinstance(body.get("details"), dict) and "realization" in body["details"]
+    shape = (None, None) if dynamic else (len(actuators), len(measured or states))
+    check_array(body["K"], file=file, key="K", shape=shape, at_least=-MAX_GAIN, at_most=MAX_GAIN)
+    if body.get("change_of_variables") is not None:
+        check_array(body["change_of_variables"], file=file, key="change_of_variables", shape=(len(states), None))
+    if dynamic:
+        real = body["details"]["realization"]
+        if not isinstance(real, dict):
+            raise SuspensionSimError("must be a table", file=file, key="details.realization")
+        for k in "ABCD":
+            check_array(real.get(k), file=file, key=f"details.realization.{k}", at_least=-MAX_GAIN, at_most=MAX_GAIN)
+    bound = body.get("bound")
+    if isinstance(bound, str) and bound in ("inf", "nan"):   # as to_json writes a non-finite bound
+        bound = float(bound)
+    if isinstance(bound, bool) or not isinstance(bound, (int, float)):
+        raise SuspensionSimError(f"expected a number, got {bound!r:.60}", file=file, key="bound")
+    body["bound"] = float(bound)
+    if not isinstance(body.get("verification"), dict):
+        raise SuspensionSimError("must be a table", file=file, key="verification")
+    if body["verification"].get("passed") and not math.isfinite(body["bound"]):
+        raise SuspensionSimError(f"a verified design has a finite bound, got {bound!r}", file=file, key="bound")
 
 
 def _finite(obj):

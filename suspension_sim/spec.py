@@ -22,10 +22,16 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from .config import Table, load_toml
+from .config import Table, check_number, load_toml
 from .errors import SuspensionSimError
 from .parameters import resolve
 from .plants import get_model
+
+MAX_WEIGHT = 1e12      # a design weight past this is a typo (the thesis's smallest is rho = 8e-10)
+MAX_SAMPLES = 10_000   # interior samples checked per design
+MAX_RITZ = 50          # Youla: Ritz basis functions
+MAX_GRID = 100_000     # Youla: time and frequency grid points
+MAX_HORIZON = 1e4      # s, Youla step-constraint horizon
 
 METHODS = ("lqr", "h2", "h2-guaranteed-cost", "hinf", "hinf-guaranteed-cost", "mixed-h2-hinf",
            "sof-guaranteed-cost", "youla")
@@ -182,23 +188,17 @@ def parse_spec(data: Mapping[str, Any], name: str = "design", file: str | None =
     if method == "youla" and disturbance != "road":
         raise design.error("disturbance", "a youla design's exogenous input is the road height (thesis §5.5): "
                                           "use \"road\"")
-    step = design.get("step", list, None)
-    if step is not None:
-        step = tuple(_numbers(design, "step", step, len(model.disturbances)))
+    step = design.numbers("step", None, length=len(model.disturbances))
     wt = design.table("weights")
     weights = dict(model.weights)
     for k in list(wt.data):
         if k not in model.weights:
             raise wt.error(k, f"unknown weight for {model_name}; known: {', '.join(model.weights)}")
-        weights[k] = wt.get(k, float)
-        if weights[k] < 0:
-            raise wt.error(k, f"must be >= 0, got {weights[k]:g}")
+        weights[k] = wt.nonnegative(k, at_most=MAX_WEIGHT)
     wt.done()
-    gamma = design.get("gamma", float, None)
+    gamma = design.positive("gamma", None)
     if method == "mixed-h2-hinf" and gamma is None:
         raise design.error("gamma", "mixed-h2-hinf needs the prescribed H-infinity bound gamma")
-    if gamma is not None and gamma <= 0:
-        raise design.error("gamma", f"must be > 0, got {gamma:g}")
     sof = _parse_sof(design, model) if method == "sof-guaranteed-cost" else None
     youla = _parse_youla(design, name) if method == "youla" else None
     if method != "youla" and design.has("youla"):
@@ -208,19 +208,19 @@ def parse_spec(data: Mapping[str, Any], name: str = "design", file: str | None =
         uncertainty=uncertainty, method=method, disturbance=disturbance, step=step,
         uncertain_disturbance=design.get("uncertain_disturbance", bool, False),
         weights=weights, gamma=gamma,
-        samples=design.get("samples", int, 20), seed=design.get("seed", int, 0),
+        samples=design.count("samples", 20, maximum=MAX_SAMPLES), seed=design.count("seed", 0, maximum=2 ** 32 - 1),
         sof=sof, source=dict(data), file=file, youla=youla)
     design.done()
     top.done()
     return spec
 
 
-def _numbers(table: Table, key: str, values, length: int | None = None) -> list[float]:
-    if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
-        raise table.error(key, f"must be a list of numbers, got {values!r}")
+def _list(table: Table, key: str, values, length: int | None) -> list:
+    if not isinstance(values, list):
+        raise table.error(key, f"expected a list, got {values!r}")
     if length is not None and len(values) != length:
         raise table.error(key, f"needs {length} values, got {len(values)}")
-    return [float(v) for v in values]
+    return values
 
 
 QUANSER_SOF_DEFAULTS = dict(initial_box=(0.02, 0.15, 0.02, 0.15), peak={"x1": 0.035},
@@ -230,25 +230,21 @@ QUANSER_SOF_DEFAULTS = dict(initial_box=(0.02, 0.15, 0.02, 0.15), peak={"x1": 0.
 def _parse_sof(design: Table, model) -> SofSpec:
     defaults = QUANSER_SOF_DEFAULTS if model.name == "quanser-bench" else {}
     def names(key):
-        value = design.get(key, list, list(defaults[key]) if key in defaults else ...)
-        bad = [v for v in value if v not in model.states]
-        if bad:
-            raise design.error(key, f"unknown state {bad[0]!r}; known: {', '.join(model.states)}")
-        return tuple(value)
+        return design.names(key, model.states, tuple(defaults[key]) if key in defaults else ..., what="state",
+                            min_length=1)
     measured, controlled = names("measured"), names("controlled")
     box = design.get("initial_box", list, list(defaults.get("initial_box", ())) or ...)
-    box = tuple(_numbers(design, "initial_box", box, len(model.states)))
+    box = tuple(check_number(v, file=design.file, key=design.key("initial_box"), at_least=0.0)
+                for v in _list(design, "initial_box", box, len(model.states)))
     peak_tab = design.table("peak")
-    peak = {k: peak_tab.get(k, float) for k in list(peak_tab.data)} if peak_tab.data else dict(defaults.get("peak", {}))
+    peak = {k: peak_tab.positive(k) for k in list(peak_tab.data)} if peak_tab.data else dict(defaults.get("peak", {}))
     for k in peak:
         if k not in measured:
             raise peak_tab.error(k, f"peak limits apply to measured outputs {', '.join(measured)}")
     peak_tab.done()
-    R = design.get("R", list, None)
+    R = design.matrix("R", None, shape=(len(controlled), len(controlled)), positive_definite=True)
     if R is not None:
-        R = tuple(tuple(_numbers(design, "R", row, len(controlled))) for row in R)
-        if len(R) != len(controlled):
-            raise design.error("R", f"must be {len(controlled)}x{len(controlled)}")
+        R = tuple(tuple(float(v) for v in row) for row in R)
     rho, eta = (_tunable(design, k) for k in ("rho", "eta"))
     tuning = design.table("tuning")
     tune = {k: tuning.raw(k) for k in list(tuning.data)}
@@ -260,14 +256,11 @@ def _parse_sof(design: Table, model) -> SofSpec:
 
 
 def _tunable(design: Table, key: str) -> float | None:
-    value = design.get(key, (float, str), "tune")
-    if isinstance(value, str):
-        if value != "tune":
-            raise design.error(key, f"must be a number or \"tune\", got {value!r}")
+    if isinstance(design.raw(key, "tune"), str):
+        if design.get(key, str, "tune") != "tune":
+            raise design.error(key, f"must be a number or \"tune\", got {design.raw(key)!r}")
         return None
-    if value <= 0:
-        raise design.error(key, f"must be > 0, got {value:g}")
-    return value
+    return design.positive(key)
 
 
 def _parse_youla(design: Table, name: str):
@@ -275,15 +268,17 @@ def _parse_youla(design: Table, name: str):
     tab = design.table("youla")
     d = YoulaOptions()
     wt = tab.table("weights")
-    weights = {k: wt.get(k, float, getattr(d, k)) for k in ("W1", "W2", "W3")}
+    weights = {k: wt.nonnegative(k, getattr(d, k), at_most=MAX_WEIGHT) for k in ("W1", "W2", "W3")}
     wt.done()
     rng = tab.get("freq_range", list, list(d.freq_range))
-    rng = tuple(_numbers(tab, "freq_range", rng, 2))
+    rng = tuple(check_number(v, file=tab.file, key=tab.key("freq_range"), above=0.0, at_most=1e9)
+                for v in _list(tab, "freq_range", rng, 2))
     opts = YoulaOptions(
-        a=tab.get("a", float, d.a), N=tab.get("N", int, d.N), **weights,
-        tracking_limit=tab.get("tracking_limit", float, None), settle_time=tab.get("settle_time", float, d.settle_time),
-        force_limit=tab.get("force_limit", float, None), horizon=tab.get("horizon", float, d.horizon),
-        time_points=tab.get("time_points", int, d.time_points), freq_points=tab.get("freq_points", int, d.freq_points),
+        a=tab.positive("a", d.a), N=tab.count("N", d.N, minimum=1, maximum=MAX_RITZ), **weights,
+        tracking_limit=tab.positive("tracking_limit", None), settle_time=tab.nonnegative("settle_time", d.settle_time),
+        force_limit=tab.positive("force_limit", None), horizon=tab.positive("horizon", d.horizon, at_most=MAX_HORIZON),
+        time_points=tab.count("time_points", d.time_points, minimum=2, maximum=MAX_GRID),
+        freq_points=tab.count("freq_points", d.freq_points, minimum=2, maximum=MAX_GRID),
         freq_range=rng, nominal=tab.get("nominal", str, d.nominal, choices=("poles", "lqr")),
         observer=tab.get("observer", str, d.observer, choices=("known-input", "output-only")),
         dc_tracking=tab.get("dc_tracking", bool, d.dc_tracking))

@@ -26,6 +26,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Callable, Sequence
 
+from ..errors import native_output_captured
+
 TOLERANCES = dict(tol_gap_abs=1e-7, tol_gap_rel=1e-7, tol_feas=1e-7)
 
 LMI = dict(static_regularization_constant=1e-8, max_iter=400, **TOLERANCES)
@@ -64,7 +66,8 @@ def with_retries(solve_once: Callable[[dict], str], attempts: Sequence[dict],
     for extra in attempts:
         tries += 1
         try:
-            status = solve_once(extra)
+            with native_output_captured():   # a Rust panic's message (and backtrace) stays off stderr
+                status = solve_once(extra)
         except BaseException as exc:    # noqa: BLE001 - pyo3 PanicException derives from BaseException
             if isinstance(exc, (KeyboardInterrupt, SystemExit)):
                 raise
