@@ -134,6 +134,63 @@ class AtomicFile:
             raise cannot_write(self.path, exc) from None
 
 
+class AtomicPath:
+    """A temporary path next to ``path`` for a writer that opens files itself (by name: Foxglove's
+    ``open_mcap``, which writes from Rust): :meth:`commit` fsyncs it and renames it into place,
+    :meth:`discard` removes it.  As a context manager, commit on success, discard on any exception."""
+
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+        self.tmp: Path | None = None
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            with signals_held():
+                fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".tmp", dir=self.path.parent)
+                self.tmp = Path(tmp)
+                os.close(fd)
+            os.chmod(self.tmp, 0o666 & ~_umask())
+        except OSError as exc:
+            self.discard()
+            raise cannot_write(self.path, exc) from None
+
+    def commit(self) -> Path:
+        try:
+            fd = os.open(self.tmp, os.O_RDONLY)
+            try:
+                os.fsync(fd)
+            finally:
+                os.close(fd)
+            with signals_held():
+                os.replace(self.tmp, self.path)
+                self.tmp = None
+        except OSError as exc:
+            self.discard()
+            raise cannot_write(self.path, exc) from None
+        except BaseException:
+            self.discard()
+            raise
+        _fsync_folder(self.path.parent)
+        return self.path
+
+    def discard(self) -> None:
+        with signals_held():
+            if self.tmp is not None:
+                with contextlib.suppress(OSError):
+                    os.unlink(self.tmp)
+                self.tmp = None
+
+    def __enter__(self) -> Path:
+        return self.tmp
+
+    def __exit__(self, kind, exc, tb) -> None:
+        if kind is None:
+            self.commit()
+            return
+        self.discard()
+        if isinstance(exc, OSError):
+            raise cannot_write(self.path, exc) from None
+
+
 def _fsync_folder(folder: Path) -> None:
     """Make the rename itself durable; a folder that cannot be opened (some filesystems) is skipped."""
     try:

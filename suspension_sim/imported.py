@@ -29,8 +29,6 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping, Sequence
@@ -39,6 +37,7 @@ import numpy as np
 
 from .controllers import Law
 from .errors import SuspensionSimError
+from .files import write_text
 from .lti import zoh
 from .plants.base import Plant
 
@@ -182,22 +181,7 @@ def save(controller: LTIController, path: str | Path) -> Path:
     path = Path(path)
     body = controller.to_json()
     body["source"] = {k: v for k, v in body["source"].items() if k != "artifact"}
-    text = json.dumps(body, indent=1) + "\n"
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-        try:
-            with os.fdopen(fd, "w") as f:
-                f.write(text)
-                f.flush()
-                os.fsync(f.fileno())
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
-    except OSError as exc:
-        raise SuspensionSimError(f"cannot write ({exc.strerror})", file=str(path)) from None
-    return path
+    return write_text(path, json.dumps(body, indent=1) + "\n")   # complete, or the previous file
 
 
 KEYS = ("A", "B", "C", "D", "dt", "inputs", "outputs", "unit", "sign", "name")

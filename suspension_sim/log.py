@@ -39,6 +39,7 @@ builds them once for every sink (this file, :mod:`.live`).
 """
 from __future__ import annotations
 
+import contextlib
 import json
 import re
 import struct
@@ -57,7 +58,8 @@ from mcap.exceptions import McapError
 from mcap.reader import make_reader
 
 from . import scene as scene3d
-from .errors import SuspensionSimError
+from .errors import SuspensionSimError, native_output_captured
+from .files import AtomicPath
 from .runner import Status, Trajectories
 
 FORMAT = "suspension_sim.log"
@@ -169,22 +171,44 @@ class LogWriter:
         self._context = foxglove.Context()
         self._channels: dict[str, foxglove.Channel] = {}
         options = MCAPWriteOptions(compression=MCAPCompression.Lz4, chunk_size=4 << 20, profile="")
+        self._writer = None
+        self._out = AtomicPath(self.path)   # renamed into place by close(): complete, or the previous file
+        self._quiet = contextlib.ExitStack()   # the SDK reports a failed write on stderr, message by message
+        self._native = self._quiet.enter_context(native_output_captured())
         try:
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-            self._writer = foxglove.open_mcap(self.path, allow_overwrite=True, context=self._context,
+            self._writer = foxglove.open_mcap(self._out.tmp, allow_overwrite=True, context=self._context,
                                               writer_options=options)
-        except OSError as exc:
-            raise SuspensionSimError(f"cannot write ({exc.strerror})", file=str(self.path)) from None
-        except RuntimeError as exc:   # the SDK's error for a file it cannot create
-            raise SuspensionSimError(f"cannot write ({exc})", file=str(self.path)) from None
+        except (OSError, RuntimeError) as exc:   # RuntimeError: the SDK's error for a file it cannot create
+            raise self._failed(exc) from None
 
     def __enter__(self) -> "LogWriter":
         return self
 
-    def __exit__(self, *exc) -> None:
-        self.close()
+    def __exit__(self, kind, exc, tb) -> None:
+        if kind is None:
+            self.close()
+        elif isinstance(exc, (OSError, RuntimeError)) and _is_write_error(exc):
+            raise self._failed(exc) from None
+        else:   # an error or an interrupt while writing: no new file, the previous one untouched
+            self._abandon()
 
     def close(self) -> None:
+        """Finish the MCAP (summary, footer) and rename it into place; a failed write is one line."""
+        if self._writer is None:
+            return
+        try:
+            self._finish()
+        except (OSError, RuntimeError) as exc:
+            raise self._failed(exc) from None
+        except BaseException:
+            self._abandon()
+            raise
+        self._quiet.close()
+        if any(_is_write_error(line) for line in self._native):
+            raise self._failed(None)
+        self._out.commit()
+
+    def _finish(self) -> None:
         if self._writer is not None:
             try:
                 self._writer.close()
@@ -192,6 +216,22 @@ class LogWriter:
                 for ch in self._channels.values():
                     ch.close()
                 self._writer = None
+
+    def _abandon(self) -> None:
+        """No new file: the temporary one goes, native stderr comes back."""
+        try:
+            with contextlib.suppress(OSError, RuntimeError):
+                self._finish()
+        finally:
+            self._quiet.close()
+            self._out.discard()
+
+    def _failed(self, exc) -> SuspensionSimError:
+        self._abandon()
+        said = [line for line in self._native if _is_write_error(line)]
+        reason = ("No space left on device" if any("No space left" in line for line in said) else
+                  getattr(exc, "strerror", None) or (str(exc).splitlines() or ["?"])[0] if exc else said[0])
+        return SuspensionSimError(f"cannot write ({reason})", file=str(self.path))
 
     def channel(self, topic: str, schema_name: str, schema: bytes) -> foxglove.Channel:
         """The channel of ``topic`` (protobuf ``schema_name``), registered the first time."""
@@ -211,6 +251,13 @@ class LogWriter:
 
     def attach(self, name: str, media_type: str, data: bytes) -> None:
         self._writer.attach(log_time=0, create_time=0, name=name, media_type=media_type, data=data)
+
+
+def _is_write_error(what) -> bool:
+    """The SDK's words for a failed write (its exception, or its stderr report of one message)."""
+    text = str(what)
+    return "FoxgloveError" in text or "McapError" in text or "error logging message" in text \
+        or isinstance(what, OSError)
 
 
 # ---------------------------------------------------------------- what goes in

@@ -12,6 +12,7 @@ from ..model import probes
 from ..runner import ENGINES
 from ..scenario import build_run, load_scenario
 from ..errors import SuspensionSimError
+from ..files import write_text
 from .inputs import resolve
 
 
@@ -50,6 +51,8 @@ def run(args) -> int:
     seconds = time.perf_counter() - start
     if progress is not None:
         print(file=sys.stderr)
+    if tr.interrupted and tr.command.shape[1] == 0:   # stopped before the first sample: nothing to log
+        raise KeyboardInterrupt
     table = metrics.compute(tr, [probes(m) for m in r.models])
     start = time.perf_counter()
     write_run(output, scenario, r, tr, table)   # before printing: a reader that leaves early costs no log
@@ -61,13 +64,8 @@ def run(args) -> int:
     print(f"wrote {output} (logging {logging:.2f} s)")
     live.serve_run(args, scenario, r, tr, table)
     if args.json:
-        out = Path(args.json)
-        try:
-            out.parent.mkdir(parents=True, exist_ok=True)
-            out.write_text(json.dumps({"scenario": scenario.name, "simulations": [m.to_json() for m in table]},
-                                      indent=1) + "\n")
-        except OSError as exc:
-            raise SuspensionSimError(f"cannot write ({exc.strerror})", file=str(out)) from None
+        out = write_text(args.json, json.dumps({"scenario": scenario.name,
+                                                "simulations": [m.to_json() for m in table]}, indent=1) + "\n")
         print(f"wrote {out}")
     if tr.interrupted:
         print("error: interrupted (the log holds what was simulated)", file=sys.stderr)
