@@ -27,7 +27,11 @@ def test_format1_log_reads():
     assert (0.05, 3, "fault: actuator u derated to 50%") in [(round(t, 9), lv, m) for t, lv, m in log.events["nominal"]]
     # the metrics the format-1 run logged are what its signals give today
     recomputed = metrics.compute(tr, _probes(log))
-    assert [log.metrics[sl] for sl in log.slugs] == [m.to_json() for m in recomputed]
+    # #14 redefined peak_actuator_force (now the dynamic part, like the RMS) and added static_actuator_force:
+    # every other field the format-1 log holds is recomputed exactly
+    same = [k for k in log.metrics[log.slugs[0]] if k != "peak_actuator_force"]
+    assert [{k: log.metrics[sl][k] for k in same} for sl in log.slugs] == \
+        [{k: m.to_json()[k] for k in same} for m in recomputed]
 
 
 def _probes(log):
