@@ -27,15 +27,16 @@ state, so the loop stays a linear law.
 from __future__ import annotations
 
 import hashlib
+import importlib
+import inspect
 import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any, Callable, ClassVar, Mapping, Sequence
 
 import numpy as np
 
-from .controllers import Law
 from .errors import SuspensionSimError
 from .files import write_text
 from .lti import zoh
@@ -103,8 +104,9 @@ class LTIController:
                 "source": dict(self.source)}
 
 
-def _where(c: LTIController) -> str | None:
-    return c.source.get("artifact") or c.source.get("file")
+def _where(c) -> str | None:
+    source = getattr(c, "source", {})
+    return source.get("artifact") or source.get("file")
 
 
 def _check(c: LTIController) -> None:
@@ -318,7 +320,9 @@ class ImportedLaw:
     def name(self) -> str:
         return self.controller.name
 
-    def law(self, n_states: int, control_step: float) -> Law:
+    def law(self, n_states: int, control_step: float):
+        from .controllers import Law   # the loop's type; controllers registers this module's kinds
+
         M, W, G = measurement(self.controller, self.plant)
         Ad, Bd, Cd, Dd = discrete(self.controller, control_step)
         s = self.controller.scale
@@ -364,16 +368,17 @@ def discrete(c: LTIController, control_step: float) -> tuple[np.ndarray, ...]:
 
 
 def closed_loop_radius(c: LTIController, plant: Plant, control_step: float, lag: float | None = None,
-                       delay: bool = False) -> float:
+                       delay: bool = False, measured_on: Plant | None = None) -> float:
     """Spectral radius of the sampled-data loop of ``c`` with the linear ``plant`` (road still).
 
     The plant, with the actuators' first-order ``lag`` (s) where the physics
     has one, is discretized by ZOH at the control step; the controller is
     as the loop runs it (:meth:`ImportedLaw.law`), its command applied at
-    the sample or, with ``delay``, one sample late.  Below 1: asymptotically
-    stable.
+    the sample or, with ``delay``, one sample late.  ``measured_on`` is the
+    plant whose signal maps the loop measures through (the nominal one;
+    default ``plant``).  Below 1: asymptotically stable.
     """
-    law = ImportedLaw(c, plant).law(plant.n_states, control_step)
+    law = ImportedLaw(c, measured_on or plant).law(plant.n_states, control_step)
     n, nu = plant.n_states, plant.B2.shape[1]
     A, B, Cx = plant.A, plant.B2, np.eye(n)
     if lag is not None:   # force f' = (u - f) / lag: one more state per actuator
@@ -394,3 +399,179 @@ def closed_loop_radius(c: LTIController, plant: Plant, control_step: float, lag:
                         [Bz @ My, Az, np.zeros((nz, nu))],
                         [law.D @ My, Cz, np.zeros((nu, nu))]])
     return float(np.max(np.abs(np.linalg.eigvals(Acl))))
+
+
+def vertex_radii(law: ImportedLaw, models, control_step: float, delay: bool = False) -> list[float]:
+    """:func:`closed_loop_radius` at every simulation's parameter point: each model's own linear
+    plant, measured through the loop's (nominal) signal maps."""
+    from .plants import build_plant
+
+    out = []
+    for m in models:
+        plant = build_plant(m.name, m.values, passive=m.options.passive)
+        out.append(closed_loop_radius(law.controller, plant, control_step, lag=m.options.actuator_lag,
+                                      delay=delay, measured_on=law.plant))
+    return out
+
+
+# ---------------------------------------------------------------- Python callables
+
+Law_ = Callable[[float, np.ndarray], np.ndarray]
+
+
+@dataclass(frozen=True)
+class CallableController:
+    """``u = law(t, y)``: a nonlinear controller written in Python (MPC, a neural policy, ...).
+
+    ``factory()`` returns a fresh ``law`` for each simulation of a batch, so
+    a law may keep its own state between calls.  ``y`` holds the measured
+    ``inputs`` (signal names, as for :class:`LTIController`) at the sample;
+    ``law`` returns the command for ``outputs`` in ``unit`` and ``sign``.
+
+    It runs on the numpy engine, one Python call per simulation and control
+    sample, so it is slower than a linear law (which the loop folds or runs
+    in C).  The log records ``target`` (``"module:attribute"`` naming the
+    factory) and the SHA-256 of its module's source: replay imports the same
+    target and refuses a changed one.
+    """
+
+    factory: Callable[[], Law_]
+    inputs: tuple[str, ...]
+    outputs: tuple[str, ...]
+    unit: str = "N"
+    sign: int = 1
+    name: str = "callable"
+    target: str | None = None
+
+    def __post_init__(self):
+        if not callable(self.factory):
+            raise SuspensionSimError(f"factory must be callable, got {type(self.factory).__name__}", key="target")
+        if self.unit not in UNITS:
+            raise SuspensionSimError(f"must be one of {', '.join(map(repr, UNITS))}, got {self.unit!r}", key="unit")
+        if self.sign not in SIGNS:
+            raise SuspensionSimError(f"must be 1 (positive pushes the body up) or -1, got {self.sign!r}", key="sign")
+        if not self.inputs or not self.outputs:
+            raise SuspensionSimError("needs at least one input and one output", key="inputs")
+
+    @property
+    def scale(self) -> float:
+        return self.sign * UNITS[self.unit]
+
+    @property
+    def fingerprint(self) -> str | None:
+        """SHA-256 of the source of the module defining ``target`` (None without a target)."""
+        if self.target is None:
+            return None
+        module = importlib.import_module(self.target.partition(":")[0])
+        try:
+            text = inspect.getsource(module)
+        except (OSError, TypeError):
+            return None
+        return hashlib.sha256(text.encode()).hexdigest()
+
+
+def resolve_target(target: str) -> Callable[[], Law_]:
+    """The factory ``"package.module:attribute"`` names (imported now)."""
+    module_name, _, attr = target.partition(":")
+    if not module_name or not attr:
+        raise SuspensionSimError(f"must be \"module:attribute\", got {target!r}", key="controller.target")
+    try:
+        module = importlib.import_module(module_name)
+    except ImportError as exc:
+        raise SuspensionSimError(f"cannot import {module_name!r} ({exc})", key="controller.target") from None
+    obj = module
+    for part in attr.split("."):
+        if not hasattr(obj, part):
+            raise SuspensionSimError(f"{module_name!r} has no attribute {attr!r}", key="controller.target")
+        obj = getattr(obj, part)
+    if not callable(obj):
+        raise SuspensionSimError(f"{target!r} is not callable", key="controller.target")
+    return obj
+
+
+@dataclass(frozen=True)
+class CallableLaw:
+    """A :class:`CallableController` wired to one model's signals: a loop controller."""
+
+    controller: CallableController
+    plant: Plant
+
+    @property
+    def name(self) -> str:
+        return self.controller.name
+
+    def law(self, n_states: int, control_step: float):
+        from .controllers import Law
+
+        M, W, G = measurement(self.controller, self.plant)
+        if np.any(G):
+            raise SuspensionSimError("a Python controller cannot measure body_acc yet (it depends on the "
+                                     "held command)", key="controller.inputs")
+        ny, nu = M.shape[0], len(self.controller.outputs)
+        return Law(M, W if np.any(W) else None, np.zeros((nu, ny)), python=self.controller)
+
+
+# ---------------------------------------------------------------- scenario [controller] kinds
+
+@dataclass(frozen=True)
+class LTIConfig:
+    """``kind = "lti"``: a controller designed elsewhere, at ``path`` (.json from ``import``, .npz or .mat).
+
+    ``controller``: the controller itself, already read (the Python API, a
+    campaign job); None reads ``path`` when the run is built.
+    """
+
+    path: Path | None
+    controller: LTIController | None = None
+    kind: ClassVar[str] = "lti"
+
+    @classmethod
+    def parse(cls, t, base_dir: Path) -> "LTIConfig":
+        return cls((base_dir / t.get("path", str)).resolve())
+
+    def build(self, first):
+        if self.controller is not None:
+            c = self.controller
+        elif self.path is None or not self.path.is_file():
+            raise SuspensionSimError("file not found", file=str(self.path), key="controller.path")
+        else:
+            c = load(self.path)
+        return ImportedLaw(c, _nominal_plant(first)), None
+
+
+@dataclass(frozen=True)
+class CallableConfig:
+    """``kind = "callable"``: ``target = "module:factory"`` returns ``u = law(t, y)`` (see :class:`CallableController`).
+
+    Keys: ``target``, ``inputs`` (signal names), ``unit`` ("N" or "kN"),
+    ``sign`` (1 or -1).  The outputs are the model's actuators.
+    """
+
+    target: str | None
+    inputs: tuple[str, ...] = ()
+    unit: str = "N"
+    sign: int = 1
+    controller: CallableController | None = None
+    kind: ClassVar[str] = "callable"
+
+    @classmethod
+    def parse(cls, t, base_dir: Path) -> "CallableConfig":
+        inputs = t.get("inputs", list)
+        if not inputs or not all(isinstance(v, str) for v in inputs):
+            raise t.error("inputs", f"must be a non-empty list of signal names, got {inputs!r}")
+        unit = t.get("unit", str, choices=tuple(UNITS))
+        sign = t.get("sign", int, choices=tuple(SIGNS))
+        return cls(t.get("target", str), tuple(inputs), unit, sign)
+
+    def build(self, first):
+        c = self.controller
+        if c is None:
+            c = CallableController(resolve_target(self.target), self.inputs, tuple(first.actuators), self.unit,
+                                   self.sign, name=self.target.rpartition(":")[2], target=self.target)
+        return CallableLaw(c, _nominal_plant(first)), None
+
+
+def _nominal_plant(first) -> Plant:
+    from .plants import build_plant
+
+    return build_plant(first.name, first.values, passive=first.options.passive)
