@@ -20,6 +20,7 @@ what it needs.
 from __future__ import annotations
 
 import dataclasses
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Callable, Sequence
@@ -103,21 +104,28 @@ def build(scenario: "str | Path | Scenario", controller: Any = None) -> "Run":
 
     s = scenario if not isinstance(scenario, (str, Path)) else load_scenario(scenario)
     if controller is not None:
-        s = dataclasses.replace(s, controller=_config(controller))
+        config, table = _config(controller)
+        timing = {k: v for k, v in s.source.get("controller", {}).items() if k in ("start", "delay", "noise")}
+        # the log then records this controller, not the file's: replay rebuilds it from the log
+        s = dataclasses.replace(s, controller=config, file=None,
+                                source={**s.source, "controller": {**table, **timing}})
     return build_run(s)
 
 
 def _config(controller):
     from .artifact import Artifact
     from .controllers import ArtifactConfig
-    from .imported import CallableConfig, CallableController, LTIConfig, LTIController, from_control
+    from .imported import CallableConfig, CallableController, LTIConfig, LTIController
 
     if isinstance(controller, LTIController):
-        return LTIConfig(None, controller)
+        return LTIConfig(None, controller), {"kind": "lti", "path": "controller.json"}
     if isinstance(controller, CallableController):
-        return CallableConfig(controller.target, controller.inputs, controller.unit, controller.sign, controller)
+        table = {"kind": "callable", "target": controller.target or "", "inputs": list(controller.inputs),
+                 "unit": controller.unit, "sign": controller.sign}
+        return CallableConfig(controller.target, controller.inputs, controller.unit, controller.sign,
+                              controller), table
     if isinstance(controller, Artifact):
-        return ArtifactConfig(Path(controller.name), controller)
+        return ArtifactConfig(Path(controller.name), controller), {"kind": "artifact", "path": "controller.json"}
     if hasattr(controller, "input_labels") and hasattr(controller, "output_labels"):   # python-control
         raise SuspensionSimError("a python-control system needs its command's unit and sign: pass "
                                  "api.lti(system, unit=..., sign=...)")
@@ -126,12 +134,17 @@ def _config(controller):
 
 @dataclass(frozen=True)
 class Result:
-    """A finished run: the built :class:`Run`, its trajectories, one metrics row per simulation, and the log."""
+    """A finished run: the built :class:`Run`, its trajectories, one metrics row per simulation, and the log.
+
+    ``closed_loop_radii``: for an imported LTI controller, the spectral radius of its sampled-data
+    loop with the linear plant at each simulation's point (below 1: stable), checked before the run.
+    """
 
     run: "Run"
     trajectories: "Trajectories"
     metrics: list["Metrics"]
     log: Path | None
+    closed_loop_radii: list[float] | None = None
 
 
 def run(scenario: "str | Path | Scenario", controller: Any = None, log: str | Path | None = None,
@@ -141,13 +154,21 @@ def run(scenario: "str | Path | Scenario", controller: Any = None, log: str | Pa
     from .log import write_run
     from .model import probes
 
+    from .imported import ImportedLaw, vertex_radii
+
     r = build(scenario, controller)
+    radii = None
+    if isinstance(r.controller, ImportedLaw):
+        radii = vertex_radii(r.controller, r.models, r.scenario.loop.control_step, delay=r.scenario.loop.delay)
+        if max(radii) >= 1:
+            warnings.warn(f"the imported controller's linear closed loop is unstable (spectral radius "
+                          f"{max(radii):.6f})", stacklevel=2)
     tr = r.simulate(progress=progress, engine=engine)
     table = metrics.compute(tr, [probes(m) for m in r.models])
     path = None
     if log is not None:
         path = write_run(log, r.scenario, r, tr, table)
-    return Result(r, tr, table, path)
+    return Result(r, tr, table, path, radii)
 
 
 def read_log(path: str | Path) -> "Log":

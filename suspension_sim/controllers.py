@@ -29,6 +29,7 @@ import numpy as np
 
 from .artifact import Artifact, load_artifact
 from .errors import SuspensionSimError
+from .imported import CallableConfig, LTIConfig
 from .lti import zoh
 
 if TYPE_CHECKING:
@@ -38,7 +39,11 @@ if TYPE_CHECKING:
 
 @dataclass(frozen=True)
 class Law:
-    """``y = M x + W w + noise``; ``u = D y``, or ``xi+ = A xi + B y``, ``u = C xi + D y``."""
+    """``y = M x + W w + noise``; ``u = D y``, or ``xi+ = A xi + B y``, ``u = C xi + D y``.
+
+    ``python``: a :class:`~suspension_sim.imported.CallableController`, whose ``law(t, y)`` gives
+    ``u`` instead (``D`` then only carries the shape ``(nu, ny)``).
+    """
 
     M: np.ndarray
     W: np.ndarray | None
@@ -46,6 +51,7 @@ class Law:
     A: np.ndarray | None = None
     B: np.ndarray | None = None
     C: np.ndarray | None = None
+    python: object | None = None
 
     @property
     def dynamic(self) -> bool:
@@ -268,7 +274,7 @@ class SkyhookConfig:
 
 
 CONTROLLER_KINDS: Mapping[str, type] = MappingProxyType(
-    {c.kind: c for c in (PassiveConfig, ArtifactConfig, SpecConfig, SkyhookConfig)})
+    {c.kind: c for c in (PassiveConfig, ArtifactConfig, SpecConfig, SkyhookConfig, LTIConfig, CallableConfig)})
 
 
 def skyhook_map(first: "CompiledModel") -> np.ndarray:

@@ -538,6 +538,8 @@ def _attachments(scenario, run, with_model: bool) -> list[tuple[str, str, bytes]
     if run is not None and run.artifact is not None:
         out.append((f"{run.artifact.name}.json", "application/json",
                     (json.dumps(run.artifact.to_json(), indent=1) + "\n").encode()))
+    if run is not None:
+        out += _imported_attachment(run.controller)
     if with_model:
         from .model import build_spec
         first = run.models[0]
@@ -545,6 +547,26 @@ def _attachments(scenario, run, with_model: bool) -> list[tuple[str, str, bytes]
                     build_spec(first.name, first.values, first.options).to_xml().encode()))
         out += _road_attachment(run.road)
     return out
+
+
+def _imported_attachment(controller) -> list[tuple[str, str, bytes]]:
+    """A controller designed elsewhere, as replay needs it: the LTI artifact, or a Python
+    callable's target and the SHA-256 of its module (replay refuses a changed one)."""
+    from .imported import CallableLaw, ImportedLaw
+
+    if isinstance(controller, ImportedLaw):
+        body = controller.controller.to_json()
+        return [(f"{controller.name}{LTI_SUFFIX}", "application/json", (json.dumps(body, indent=1) + "\n").encode())]
+    if isinstance(controller, CallableLaw):
+        c = controller.controller
+        body = {"target": c.target, "sha256": c.fingerprint, "inputs": list(c.inputs), "unit": c.unit,
+                "sign": c.sign}
+        return [(CALLABLE_ATTACHMENT, "application/json", (json.dumps(body, indent=1) + "\n").encode())]
+    return []
+
+
+LTI_SUFFIX = ".lti.json"
+CALLABLE_ATTACHMENT = "python_controller.json"
 
 
 def _unique(slugs: list[str]) -> list[str]:

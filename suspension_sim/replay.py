@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import SuspensionSimError
-from .log import Log, _versions, read_log, road_attachment_name
+from .log import CALLABLE_ATTACHMENT, LTI_SUFFIX, Log, _versions, read_log, road_attachment_name
 
 RTOL, ATOL = 1e-6, 1e-12
 TOLERANCE = f"|replayed - logged| <= {ATOL:g} + {RTOL:g} * max|logged| per field"
@@ -113,8 +113,17 @@ def materialize(log: Log, directory: str | Path):
     data, name = scenario_source(log)
     data = json.loads(json.dumps(data, default=str))   # a deep copy
     controller = data.get("controller")
+    if isinstance(controller, dict) and controller.get("kind") == "lti":
+        imported = [n for n in log.attachments if n.endswith(LTI_SUFFIX)]
+        if not imported:
+            raise SuspensionSimError("the log has no imported controller attached")
+        (directory / "controller.json").write_bytes(log.attachments[imported[0]])
+        controller["path"] = "controller.json"
+    if isinstance(controller, dict) and controller.get("kind") == "callable":
+        _check_callable(log, controller)
     if isinstance(controller, dict) and controller.get("kind") in ("artifact", "spec"):
-        artifacts = [n for n in log.attachments if n.endswith(".json")]
+        artifacts = [n for n in log.attachments if n.endswith(".json") and not n.endswith(LTI_SUFFIX)
+                     and n != CALLABLE_ATTACHMENT]
         if not artifacts:
             raise SuspensionSimError("the log has no controller artifact attached")
         (directory / "controller.json").write_bytes(log.attachments[artifacts[0]])
@@ -130,6 +139,23 @@ def materialize(log: Log, directory: str | Path):
         road["path"] = "road.csv"
     file = directory / f"{name}.toml"
     return parse_scenario(data, name=name, file=str(file))
+
+
+def _check_callable(log: Log, controller: dict) -> None:
+    """A Python controller replays only as the same code: its target imported again, its module unchanged."""
+    from .imported import CallableController, resolve_target
+
+    logged = json.loads(log.attachments.get(CALLABLE_ATTACHMENT, b"{}") or b"{}")
+    target = logged.get("target") or controller.get("target")
+    if not target:
+        raise SuspensionSimError("the run's controller was a Python callable with no target "
+                                 "(\"module:factory\"): replay needs the same callable, and cannot import it")
+    factory = resolve_target(target)
+    now = CallableController(factory, ("y",), ("u",), target=target).fingerprint
+    if logged.get("sha256") and now != logged["sha256"]:
+        raise SuspensionSimError(f"the Python controller {target} has changed since the run (its module's "
+                                 f"SHA-256 differs): replay needs the same callable")
+    controller["target"] = target
 
 
 def replay(path: str | Path, tolerance: bool | None = None) -> ReplayResult:

@@ -457,13 +457,17 @@ class _Plan:
         self.H = np.einsum("ij,kjl->kil", law.D, self.G)
         self.HT = np.ascontiguousarray(self.H[0].T)
         self.offset = yoff @ law.D.T
-        self.dynamic_law = law.dynamic
+        self.dynamic_law = law.dynamic or law.python is not None
         if law.dynamic:
             self.xi = np.zeros((sim.nsim, law.A.shape[0]))
+        if law.python is not None:   # each simulation its own law (it may keep state)
+            self.python = [law.python.factory() for _ in range(sim.nsim)]
+            self.python_scale = law.python.scale
+            self.dt = dt
         self.start = int(np.ceil(settings.controller_start / dt - 1e-9))
         dyn, stat = _fault_factors(stage, actuator, N, dt, nu)
         self.faults = bool(actuator.faults)
-        self.folds = self.shared and not law.dynamic
+        self.folds = self.shared and not self.dynamic_law
         self.dynamic = dyn
         nctrl = sim.nctrl
         self.place = np.zeros((nu, nctrl))
@@ -493,8 +497,23 @@ class _Plan:
         """``y = G s + yoff``; ``u = C xi + D y``; ``xi <- A xi + B y``."""
         law = self.law
         y = np.einsum("kij,kj->ki", self.G, s) + self.yoff[k]
+        if law.python is not None:
+            self.python_command(k, y, u)
+            return
         u[:] = self.xi @ law.C.T + y @ law.D.T
         self.xi = self.xi @ law.A.T + y @ law.B.T
+
+
+    def python_command(self, k: int, y: np.ndarray, u: np.ndarray) -> None:
+        """``u_i = scale * law_i(t, y_i)`` for each simulation; a wrong shape is an error, a
+        non-finite command is left for the divergence check to stop."""
+        t = k * self.dt
+        for i, law in enumerate(self.python):
+            out = np.asarray(law(t, y[i].copy()), dtype=float).reshape(-1)
+            if out.shape != (u.shape[1],):
+                raise SuspensionSimError(f"the Python controller returned {out.size} value(s), the model has "
+                                         f"{u.shape[1]} actuator(s)", key="controller")
+            u[i] = self.python_scale * out
 
 
 def _check_warnings(sim, status: list[Status], t: float) -> None:

@@ -26,6 +26,9 @@ def register(sub) -> None:
                    help="who steps the simulations: the C loop for folded static laws, numpy on "
                         "mujoco.batch.Batch, or auto (compiled where it applies); default auto")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
+    p.add_argument("--strict", action="store_true",
+                   help="an imported controller whose linear closed loop is unstable at any vertex is an "
+                        "error (default: a warning)")
     live.add_arguments(p)
     p.set_defaults(run=run)
 
@@ -39,6 +42,7 @@ def run(args) -> int:
     progress = _progress() if not args.quiet and sys.stderr.isatty() else None
     output = Path(args.output) if args.output else Path("out") / f"{scenario.name}.mcap"
     r = build_run(scenario)
+    check_imported(r, args.strict, say)
     try:
         tr = r.simulate(progress=progress, engine=args.engine)
     except Exception as exc:   # still leave a log saying why, then fail as before
@@ -71,6 +75,27 @@ def run(args) -> int:
         print("error: interrupted (the log holds what was simulated)", file=sys.stderr)
         return 130
     return 0 if all(m.ok for m in table) else 1
+
+
+def check_imported(r, strict: bool, say) -> None:
+    """A controller designed elsewhere: its sampled-data closed loop with the linear plant at every
+    simulation's parameter point, reported; unstable is a warning, or an error when ``strict``."""
+    from ..imported import ImportedLaw, vertex_radii
+
+    if not isinstance(r.controller, ImportedLaw):
+        return
+    loop = r.scenario.loop
+    radii = vertex_radii(r.controller, r.models, loop.control_step, delay=loop.delay)
+    worst = max(range(len(radii)), key=radii.__getitem__)
+    say(f"imported controller {r.controller.name}: linear closed loop at {len(radii)} point(s), spectral radius "
+        f"max {radii[worst]:.6f} at {r.labels[worst]}")
+    unstable = [label for label, rho in zip(r.labels, radii) if rho >= 1]
+    if unstable:
+        message = (f"the imported controller's linear closed loop is unstable at {len(unstable)} of "
+                   f"{len(radii)} point(s), first {unstable[0]} (spectral radius {radii[worst]:.6f})")
+        if strict:
+            raise SuspensionSimError(message, key="controller")
+        print(f"warning: {message}", file=sys.stderr)
 
 
 def _progress():
