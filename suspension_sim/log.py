@@ -1,6 +1,6 @@
 """Every run as one MCAP file, readable by Foxglove, and read back into arrays.
 
-Layout of a log (format version ``FORMAT_VERSION`` = 2; every message protobuf):
+The layout of a log (format version ``FORMAT_VERSION`` = 2; every message protobuf):
 
 * ``/sim/<slug>/signals`` (``suspension_sim.Signals``): one packed message per
   control tick and simulation, named scalar (double) fields (plant states by
@@ -276,7 +276,7 @@ def _c(base: str, corner: str) -> str:
 
 
 @dataclass(frozen=True)
-class Layout:
+class SignalColumns:
     """Which signal field holds which column of which Trajectories array."""
 
     states: list[str]
@@ -298,10 +298,10 @@ class Layout:
     INPUT_ARRAYS = ("road", "command", "ctrl", "strut_force", "rate_limited", "tyre_force", "tyre_length")
 
     @staticmethod
-    def of(compiled, probes) -> "Layout":
+    def of(compiled, probes) -> "SignalColumns":
         m = compiled.model
         corners, acts = probes.names, compiled.actuators
-        return Layout(
+        return SignalColumns(
             states=list(compiled.states), qpos=[f"qpos_{i}" for i in range(m.nq)],
             qvel=[f"qvel_{i}" for i in range(m.nv)], act=[f"act_{i}" for i in range(m.na)],
             road=[_c("road", c) for c in corners], command=[_c("command", a) for a in acts],
@@ -407,7 +407,7 @@ def record(scenario, run, trajectories: Trajectories, metrics=None) -> Recording
     N = tr.command.shape[1]
     first = run.models[0]
     probes = [model_probes(c) for c in run.models]
-    layout = Layout.of(first, probes[0])
+    layout = SignalColumns.of(first, probes[0])
     acts = list(first.actuators)
     slugs = _unique([slug(lab) for lab in tr.labels])
     stride = max(1, int(np.floor(1.0 / (SCENE_RATE * dt) + 1e-9)))
@@ -507,7 +507,7 @@ def write_failure(path: str | Path, scenario, reason: str, run=None) -> Path:
     (scenario, and the controller artifact if ``run`` was built) and one ``foxglove.Log``
     error event on ``/run/events`` saying why; no signals.  :func:`read_log` reads it (no simulations,
     ``Log.failure`` set)."""
-    empty = {k: [] for k in Layout.__dataclass_fields__ if k != "extra"}
+    empty = {k: [] for k in SignalColumns.__dataclass_fields__ if k != "extra"}
     metadata = [("suspension_sim", _head(scenario, None)), ("scenario", _scenario_record(scenario)), ("run", {
         "labels": "[]", "slugs": "[]", "control_step": repr(scenario.loop.control_step),
         "physics_step": repr(scenario.physics.timestep), "samples": "0", "status": "[]",

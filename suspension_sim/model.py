@@ -65,18 +65,18 @@ RING_MAX_STEP = 2e-4     # s: the ring's mode, sqrt(n K_c / m_t) with n <= 5, is
 
 
 @dataclass(frozen=True)
-class _Layout:
+class _ModelTopology:
     directory: str
     corners: tuple[str, ...]     # corner labels, in the plant's disturbance/actuator order
     angles: tuple[str, ...]      # body hinge joints, in the plant's angle order
     travel_limit: float          # default bump-stop position, +- (m)
 
 
-LAYOUTS: Mapping[str, _Layout] = {
-    "thesis-quarter": _Layout("quarter_car", ("",), (), 0.08),
-    "thesis-half": _Layout("half_car", ("d", "t"), ("pitch",), 0.08),
-    "thesis-full": _Layout("full_car", ("de", "dd", "te", "td"), ("roll", "pitch"), 0.08),
-    "quanser-bench": _Layout("quanser_bench", ("",), (), 0.04),
+LAYOUTS: Mapping[str, _ModelTopology] = {
+    "thesis-quarter": _ModelTopology("quarter_car", ("",), (), 0.08),
+    "thesis-half": _ModelTopology("half_car", ("d", "t"), ("pitch",), 0.08),
+    "thesis-full": _ModelTopology("full_car", ("de", "dd", "te", "td"), ("roll", "pitch"), 0.08),
+    "quanser-bench": _ModelTopology("quanser_bench", ("",), (), 0.04),
 }
 
 
@@ -196,7 +196,7 @@ def _n(base: str, corner: str) -> str:
     return f"{base}_{corner}" if corner else base
 
 
-def _layout(name: str) -> _Layout:
+def _layout(name: str) -> _ModelTopology:
     try:
         return LAYOUTS[name]
     except KeyError:
@@ -514,7 +514,7 @@ def compile_model(model_name: str, values: Mapping[str, float] | None = None,
         states=plant.states, disturbances=plant.disturbances, actuators=plant.actuators)
 
 
-def _road_ctrl(m: mujoco.MjModel, lay: _Layout) -> tuple[tuple[int, ...], ...]:
+def _road_ctrl(m: mujoco.MjModel, lay: _ModelTopology) -> tuple[tuple[int, ...], ...]:
     """The ctrl indices that take each corner's road input: the tyre (point tier) or the bench's
     road integrator, and the bench's road damper; none where a contact tyre's road is a mocap body."""
     aid = lambda n: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, n)

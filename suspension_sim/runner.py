@@ -153,7 +153,7 @@ def _state_slice(qpos: np.ndarray, n: int) -> np.ndarray | None:
     return rows[:, start:start + n]
 
 
-class _Layout:
+class _BatchModels:
     """What the loop needs to know of the models, whichever engine steps them."""
 
     def __init__(self, models: list[CompiledModel]):
@@ -171,10 +171,10 @@ class _Layout:
         self.s_offset[:m.nq] = first.qpos_eq
 
 
-class _Batch(_Layout):
+class _Batch(_BatchModels):
     """The MuJoCo side on ``mujoco.batch.Batch``: its bound state and the ctrl layout."""
 
-    def __init__(self, layout: _Layout, models: list[CompiledModel], threads: int | None = None):
+    def __init__(self, layout: _BatchModels, models: list[CompiledModel], threads: int | None = None):
         vars(self).update(vars(layout))   # the layout run_batch already built
         first = models[0]
         m = first.model
@@ -203,10 +203,10 @@ class _Batch(_Layout):
         return np.array([[w.number for w in self.batch.get_data(i).warning] for i in range(self.nsim)])
 
 
-class _Compiled(_Layout):
+class _Compiled(_BatchModels):
     """The MuJoCo side as one MjData per simulation, stepped by the C loop (:mod:`.compiled`)."""
 
-    def __init__(self, layout: _Layout, models: list[CompiledModel], threads: int | None = None):
+    def __init__(self, layout: _BatchModels, models: list[CompiledModel], threads: int | None = None):
         vars(self).update(vars(layout))   # the layout run_batch already built
         threads = threads or min(self.nsim, os.cpu_count() or 1)
         self.sims = compiled.CompiledSims([c.model for c in models], models[0].key, threads)
@@ -261,7 +261,7 @@ def run_batch(models: list[CompiledModel], heights: np.ndarray, controller: Cont
         raise ValueError(f"heights must be {(N + 1, len(first.disturbances))}, got {heights.shape}")
     if engine not in ENGINES:
         raise ValueError(f"engine must be one of {ENGINES}, got {engine!r}")
-    layout = _Layout(models)
+    layout = _BatchModels(models)
     stage = ActuatorStage(actuator, first.actuators, layout.nsim, dt)
     plan = _Plan(layout, first, heights, controller, settings, actuator, stage, N)
     folds = plan.folds and not settings.delay and stage.max_step is None

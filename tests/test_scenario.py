@@ -73,7 +73,7 @@ def test_parsing_gives_typed_configurations_and_compiles_nothing(tmp_path, monke
     sky = parse_scenario(quarter(controller={"kind": "skyhook", "damping": 2000.0, "path": None}))
     assert sky.controller == SkyhookConfig(2000.0)
     assert parse_scenario(quarter(controller={"kind": "passive", "path": None})).controller == PassiveConfig()
-    assert set(CONTROLLER_KINDS) == {"passive", "artifact", "spec", "skyhook"}
+    assert set(CONTROLLER_KINDS) == {"passive", "artifact", "spec", "skyhook", "lti", "callable"}
 
 
 def test_the_half_cars_road_is_on_its_wheels_without_a_compiled_model():

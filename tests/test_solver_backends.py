@@ -26,7 +26,7 @@ def test_layout_maps_clarabel_triangles_to_full_blocks_and_back():
     M = rng.standard_normal((4, 4))
     M = M + M.T
     v = np.concatenate([[1.5, -2.0], conic.svec(M)])
-    layout = cvxopt_backend.Layout([clarabel.NonnegativeConeT(2), clarabel.PSDTriangleConeT(4)])
+    layout = cvxopt_backend.ConeRows([clarabel.NonnegativeConeT(2), clarabel.PSDTriangleConeT(4)])
     full = v[layout.g_rows] * layout.g_weight          # what CVXOPT sees
     assert layout.dims == {"l": 2, "q": [], "s": [4]}
     np.testing.assert_array_equal(full[:2], [1.5, -2.0])

@@ -45,7 +45,7 @@ def _cones(cones) -> list[tuple[str, int]]:
     return out
 
 
-class Layout:
+class ConeRows:
     """Where each row of Clarabel's data goes in CVXOPT's ``(G, h)`` and ``(A, b)``.
 
     ``g_rows[r]`` is the Clarabel row of CVXOPT's row ``r`` of ``G``, scaled by
@@ -143,7 +143,7 @@ def solve_data(A, b, c, cones, settings: dict | None = None):
     for key, value in (settings or {}).items():
         if key in _OPTIONS:
             options[_OPTIONS[key]] = value
-    layout = Layout(cones)
+    layout = ConeRows(cones)
     A = A.toarray() if sp.issparse(A) else np.asarray(A, float)
     b = np.asarray(b, float)
     G = A[layout.g_rows] * layout.g_weight[:, None]
