@@ -14,7 +14,7 @@ import pytest
 from fuzz.corpus import build
 from fuzz.harness import run_corpus
 
-pytestmark = [pytest.mark.slow,
+pytestmark = [pytest.mark.harness,
               pytest.mark.xfail(reason="#12 is not finished: the value checks in scenario.py, the campaign package and runner.py are not applied yet, so this harness still finds tracebacks (its message counts them)", strict=False)]
 
 CASES = 1000

@@ -22,7 +22,7 @@ from suspension_sim.errors import SuspensionSimError
 from suspension_sim.scenario import build_run, parse_scenario
 from suspension_sim.runner import run_batch
 
-pytestmark = [pytest.mark.slow,
+pytestmark = [pytest.mark.harness,
               pytest.mark.xfail(reason="#12 is not finished: the value checks in scenario.py, the campaign package and runner.py are not applied yet, so this harness still finds tracebacks (its message counts them)", strict=False)]   # about 10 minutes on a loaded 2-core machine
 
 SHORT = 0.05
