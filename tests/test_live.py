@@ -161,9 +161,9 @@ def test_ctrl_c_ends_the_stream_cleanly(tmp_path):
 
 def test_speed_must_be_positive(tmp_path, capsys):
     (tmp_path / "s.toml").write_text(SCENARIO)
-    with pytest.raises(SystemExit) as exc:
-        main(["run", str(tmp_path / "s.toml"), "--live", "--speed", "0"])
-    assert exc.value.code == 2 and "--speed: must be a number > 0" in capsys.readouterr().err
+    assert main(["run", str(tmp_path / "s.toml"), "--live", "--speed", "0"]) == 2   # a usage error: one line
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--speed: must be a number > 0" in err[0]
 
 
 def test_campaign_live_streams_each_finished_simulations_row(tmp_path):

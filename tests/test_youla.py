@@ -171,9 +171,9 @@ def spec_with(**youla_keys):
 
 
 @pytest.mark.parametrize("keys, key, words", [
-    ({"a": -1.0}, "design.youla.a", "a > 0"),
-    ({"N": 0}, "design.youla.N", "N >= 1"),
-    ({"force_limit": -8e4}, "design.youla.force_limit", "N per m"),
+    ({"a": -1.0}, "design.youla.a", "must be > 0, got -1"),
+    ({"N": 0}, "design.youla.N", "must be >= 1, got 0"),
+    ({"force_limit": -8e4}, "design.youla.force_limit", "must be > 0, got -80000"),
     ({"tracking_limit": 0.0}, "design.youla.tracking_limit", "> 0"),
     ({"settle_time": 5.0, "horizon": 3.0}, "design.youla.settle_time", "horizon"),
     ({"freq_range": [10.0, 1.0]}, "design.youla.freq_range", "low < high"),
