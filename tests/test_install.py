@@ -78,6 +78,6 @@ def test_every_command_runs_from_another_folder(venv, tmp_path):
 
 def test_reproduce_runs_installed(venv, tmp_path):
     _run([venv["cli"], "reproduce", "all", "--json", "r.json"], cwd=tmp_path, env=venv["env"])
-    rows = [r for section in json.loads((tmp_path / "r.json").read_text()).values() for r in section]
+    rows = [r for section in json.loads((tmp_path / "r.json").read_text()).values() for r in section["rows"]]
     bound = [r for r in rows if r["item"].startswith("H2 guaranteed-cost bound ±20%")]
     assert bound and abs(float(bound[0]["ours"]) - 0.7945) < 5e-5   # thesis (5.8): computed, not copied
