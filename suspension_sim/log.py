@@ -521,7 +521,7 @@ def write_failure(path: str | Path, scenario, reason: str, run=None) -> Path:
 def _head(scenario, engine: str | None) -> dict[str, str]:
     """The ``suspension_sim`` metadata record."""
     head = {"format": FORMAT, "format_version": str(FORMAT_VERSION), "git_revision": git_revision(),
-            "seed": str(scenario.loop.seed)}
+            "seed": str(scenario.loop.seed), "tyre": scenario.physics.tyre}   # the physics tier replay rebuilds
     if engine is not None:
         head["engine"] = engine   # replay uses the same one, for bit-identity
     return head | {f"version.{k}": v for k, v in _versions().items()}

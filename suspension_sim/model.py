@@ -122,7 +122,11 @@ class PhysicsOptions:
     road_grid : float
         Ring tier: the heightfield's spacing along the road (m).
     road_length : float
-        Ring tier: the heightfield's length (m), centred on the wheel at rest.
+        Ring tier: the heightfield's length (m), centred on the wheel at rest
+        (a scenario sizes it to its run: :func:`suspension_sim.tyres.run_physics`).
+    speed : float or None
+        Ring tier: the car's speed over the road (m/s), for roads that have
+        none of their own (step, square, CSV); None takes the road's.
     """
 
     unilateral_tyre: bool = True
@@ -138,6 +142,7 @@ class PhysicsOptions:
     tyre: str = "point"
     road_grid: float = 0.02
     road_length: float = 60.0
+    speed: float | None = None
 
 
 @dataclass(frozen=True)
@@ -226,6 +231,11 @@ def _masses(name: str, v: Mapping[str, float]):
         return v["M_c"], [v["I_xx"]] * 3, {"d": v["M_sd"], "t": v["M_st"]}
     roll, pitch = v["I_zz"], v["I_xx"]     # thesis: I_zz roll (MuJoCo x), I_xx pitch (MuJoCo y)
     return v["M_c"], [roll, pitch, roll + pitch], {c: v[f"M_{c}"] for c in ("de", "dd", "te", "td")}
+
+
+def wheel_masses(name: str, v: Mapping[str, float]) -> dict[str, float]:
+    """The unsprung mass ``M_w`` of each corner (kg)."""
+    return _masses(name, v)[2]
 
 
 def _corner_loads(name: str, v: Mapping[str, float], g: float) -> dict[str, float]:
@@ -321,6 +331,8 @@ def _set_options(spec: mujoco.MjSpec, o: PhysicsOptions) -> None:
                        ("actuator_lag", o.actuator_lag)):
         if value is not None and not value > 0:
             raise SuspensionSimError(f"must be > 0, got {value!r}", key=f"physics.{key}")
+    if o.speed is not None and not o.speed > 0:
+        raise SuspensionSimError(f"must be > 0, got {o.speed!r}", key="physics.speed")
     for key in ("road_grid", "road_length"):
         if not getattr(o, key) > 0:
             raise SuspensionSimError(f"must be > 0, got {getattr(o, key)!r}", key=f"physics.{key}")
@@ -573,6 +585,8 @@ class Probes:
         Actuator ids (tyre: -1 for a contact tyre, see :func:`tyre_forces`).
     tyre_static : ndarray
         Static tyre load (N) of each corner.
+    tyre_stiffness : ndarray
+        The tyre's stiffness (N/m) of each corner.
     strut_static : ndarray
         Static strut force (N) at equilibrium (0 where springs carry the weight).
     travel_limit : float or None
@@ -591,6 +605,7 @@ class Probes:
     tyre_actuator: tuple[int, ...]
     strut_actuator: tuple[int, ...]
     tyre_static: np.ndarray
+    tyre_stiffness: np.ndarray
     strut_static: np.ndarray
     travel_limit: float | None
     force_limit: float | None
@@ -622,7 +637,7 @@ def probes(compiled: CompiledModel) -> Probes:
         wheel_y=tuple(xy[c][1] for c in lay.corners), heave_dof=int(m.jnt_dofadr[jid("heave")]),
         travel_qpos=tuple(int(m.jnt_qposadr[jid(_n("travel", c))]) for c in lay.corners),
         tyre_actuator=tyres, strut_actuator=struts,
-        tyre_static=static,
+        tyre_static=static, tyre_stiffness=np.full(len(lay.corners), _tyre(compiled.name, compiled.values)[0]),
         strut_static=np.array([m.key_ctrl[compiled.key][a] * m.actuator_gainprm[a, 0] for a in struts]),
         travel_limit=limit if o.travel_limits else None, force_limit=o.actuator_force_limit,
         body_velocity=body_velocity)

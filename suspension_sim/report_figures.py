@@ -206,7 +206,7 @@ def body_acceleration(tr, pr, table, names, phases):
 def handling(tr, models, pr, table, names, phases):
     defl = _valid(tr, tr.road[None] - tr.tyre_length) * 1e3
     corners = pr[0].names
-    k = np.array([[m.model.actuator_gainprm[a, 0] for a in q.tyre_actuator] for m, q in zip(models, pr)])
+    k = np.array([q.tyre_stiffness for q in pr])
     static = np.array([q.tyre_static for q in pr]) / k * 1e3          # mm, per simulation and corner
     dlr = [m.dynamic_load_ratio for m in table]
     w = _worst(dlr)

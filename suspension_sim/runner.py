@@ -25,7 +25,7 @@ import mujoco
 import mujoco.batch
 import numpy as np
 
-from . import compiled
+from . import compiled, tyres
 from .actuator import ActuatorSettings, ActuatorStage
 from .controllers import Controller
 from .errors import SuspensionSimError
@@ -172,9 +172,11 @@ class _BatchModels:
 
 
 class _Batch(_BatchModels):
-    """The MuJoCo side on ``mujoco.batch.Batch``: its bound state and the ctrl layout."""
+    """The MuJoCo side on ``mujoco.batch.Batch``: its bound state and the ctrl layout (and on a contact
+    tier, its roads and tyre sensors: ``drive``)."""
 
-    def __init__(self, layout: _BatchModels, models: list[CompiledModel], threads: int | None = None):
+    def __init__(self, layout: _BatchModels, models: list[CompiledModel], threads: int | None = None,
+                 drive: tyres.RoadDrive | None = None):
         vars(self).update(vars(layout))   # the layout run_batch already built
         first = models[0]
         m = first.model
@@ -191,6 +193,9 @@ class _Batch(_BatchModels):
         self.force = self.batch.bind("actuator_force")
         self.length = self.batch.bind("actuator_length")
         self.row = _state_slice(self.qpos, m.nq + m.nv + m.na)
+        self.drive = drive
+        if drive is not None:
+            self.mocap, self.sensors = self.batch.bind("mocap_pos"), self.batch.bind("sensordata")
 
     def set_initial(self, s0: np.ndarray) -> None:
         nq, nv = self.nq, self.nv
@@ -206,8 +211,10 @@ class _Batch(_BatchModels):
 class _Compiled(_BatchModels):
     """The MuJoCo side as one MjData per simulation, stepped by the C loop (:mod:`.compiled`)."""
 
-    def __init__(self, layout: _BatchModels, models: list[CompiledModel], threads: int | None = None):
+    def __init__(self, layout: _BatchModels, models: list[CompiledModel], threads: int | None = None,
+                 drive: None = None):
         vars(self).update(vars(layout))   # the layout run_batch already built
+        self.drive = None
         threads = threads or min(self.nsim, os.cpu_count() or 1)
         self.sims = compiled.CompiledSims([c.model for c in models], models[0].key, threads)
 
@@ -224,7 +231,7 @@ ENGINES = ("auto", "compiled", "batch")
 def run_batch(models: list[CompiledModel], heights: np.ndarray, controller: Controller,
               settings: LoopSettings, actuator: ActuatorSettings = ActuatorSettings(),
               labels: list[str] | None = None, initial_state: np.ndarray | None = None,
-              progress=None, threads: int | None = None, engine: str = "auto") -> Trajectories:
+              progress=None, threads: int | None = None, engine: str = "auto", road=None) -> Trajectories:
     """Run ``controller`` on every model of ``models`` over the road ``heights``.
 
     Parameters
@@ -251,7 +258,10 @@ def run_batch(models: list[CompiledModel], heights: np.ndarray, controller: Cont
         or rate limit (the folded law); ``"batch"``: numpy between
         ``mujoco.batch.Batch`` steps; ``"auto"``: compiled where it applies
         and is built, else batch.  Both give the same trajectories, up to
-        the rounding of the law's sums.
+        the rounding of the law's sums.  A contact tyre tier runs on ``"batch"``, which moves its roads
+        (:mod:`.tyres`).
+    road : Road, optional
+        The scenario's road: the ring tyre lays its heightfield from it.
     """
     first = models[0]
     dt = settings.control_step
@@ -265,12 +275,16 @@ def run_batch(models: list[CompiledModel], heights: np.ndarray, controller: Cont
     stage = ActuatorStage(actuator, first.actuators, layout.nsim, dt)
     plan = _Plan(layout, first, heights, controller, settings, actuator, stage, N)
     folds = plan.folds and not settings.delay and stage.max_step is None
-    use_c = folds and engine != "batch" and not compiled.unavailable()
+    drive = tyres.drive(models, heights, road)
+    use_c = folds and engine != "batch" and drive is None and not compiled.unavailable()
     if engine == "compiled" and not use_c:
-        why = compiled.unavailable() or "the law does not fold (dynamic, delayed, rate-limited or per-simulation)"
+        why = (f"the {first.options.tyre!r} tyre's road moves between physics steps" if drive is not None else
+               compiled.unavailable() or "the law does not fold (dynamic, delayed, rate-limited or per-simulation)")
         raise SuspensionSimError(f"the compiled loop cannot run this: {why}", key="engine")
     engine = "compiled" if use_c else "batch"
-    sim = (_Compiled if use_c else _Batch)(layout, models, threads)
+    if drive is not None:
+        drive.lay(models, road)
+    sim = (_Compiled if use_c else _Batch)(layout, models, threads, drive)
     if initial_state is not None:
         ns = len(layout.s_offset)
         s0 = np.asarray(initial_state, float)
@@ -311,7 +325,6 @@ def _loop(sim, plan, rec, stage, settings, status, alive, N, nsub, progress) -> 
     held = np.zeros((sim.nsim, len(sim.struts)))
     every = max(1, N // 20)
     qpos, qvel, act, qpos_eq, ctrl = sim.qpos, sim.qvel, sim.act, sim.qpos_eq, sim.ctrl
-    step, force, length = sim.batch.step, sim.force, sim.length
     all_alive, k = True, 0
     try:
         for k in range(N + 1):
@@ -343,14 +356,21 @@ def _loop(sim, plan, rec, stage, settings, status, alive, N, nsub, progress) -> 
             np.matmul(u * plan.dynamic[k], plan.place, out=c)
             c += plan.base_ctrl[k]
             ctrl[:] = c
-            if all_alive:
-                step(nstep=nsub)
-            elif alive.any():
-                step(ids=np.flatnonzero(alive), nstep=nsub)
-            rec.force[k] = force
-            rec.length[k] = length
+            _advance(sim, k, nsub, dt, alive, all_alive)
+            rec.record(sim, k)
     except KeyboardInterrupt:
         raise _Interrupted(k) from None
+
+
+def _advance(sim, k: int, nsub: int, dt: float, alive: np.ndarray, all_alive: bool) -> None:
+    """Control step ``k`` of the living simulations: ``nsub`` physics steps (moving the roads on a contact tier)."""
+    ids = None if all_alive else np.flatnonzero(alive)
+    if ids is not None and not ids.size:
+        return
+    if sim.drive is None:
+        sim.batch.step(ids=ids, nstep=nsub)
+    else:
+        sim.drive.advance(sim.batch, sim.mocap, k, nsub, dt, ids)
 
 
 def _fast_loop(sim, plan, rec, stage, settings, status, alive, N, nsub, progress) -> None:
@@ -365,6 +385,7 @@ def _fast_loop(sim, plan, rec, stage, settings, status, alive, N, nsub, progress
     raw_view, ctrl = sim.row, sim.ctrl
     step, force, length = sim.batch.step, sim.force, sim.length
     rs, rctrl, rforce, rlength = rec.s, rec.ctrl, rec.force, rec.length
+    drive = sim.drive
     every = max(1, N // 20)
     all_alive, k = True, 0
     try:
@@ -382,6 +403,10 @@ def _fast_loop(sim, plan, rec, stage, settings, status, alive, N, nsub, progress
             np.matmul(raw, F[k], out=c)
             c += cbase[k]
             ctrl[:] = c
+            if drive is not None:
+                _advance(sim, k, nsub, dt, alive, all_alive)
+                rec.record(sim, k)
+                continue
             if all_alive:
                 step(nstep=nsub)
             elif alive.any():
@@ -573,6 +598,16 @@ class _Recorder:
         self.limited = np.zeros(self.command.shape, bool)
         self.force = np.zeros((N, n, sim.nctrl))
         self.length = np.zeros((N, n, sim.nctrl))
+        corners = 0 if sim.drive is None else len(sim.drive.mocap)
+        self.tyre_force = np.zeros((N, n, corners))    # contact tiers: from the tyre sensors
+        self.tyre_length = np.zeros((N, n, corners))
+
+    def record(self, sim, k: int) -> None:
+        """The forces of control step ``k``'s last physics step (and a contact tier's tyres)."""
+        self.force[k] = sim.force
+        self.length[k] = sim.length
+        if sim.drive is not None:
+            self.tyre_force[k], self.tyre_length[k] = sim.drive.read(sim.sensors, k)
 
     def unfold(self, plan, sim) -> None:
         """After the fast loop: raw states back to ``s``, and the commands it never formed."""
@@ -584,14 +619,18 @@ class _Recorder:
     def truncate(self, k: int) -> None:
         """Keep samples ``0..k`` of the states and ``0..k-1`` of the rest."""
         self.s = self.s[:k + 1]
-        for name in ("command", "ctrl", "limited", "force", "length"):
+        for name in ("command", "ctrl", "limited", "force", "length", "tyre_force", "tyre_length"):
             setattr(self, name, getattr(self, name)[:k])
 
     def finish(self, sim, first, models, heights, labels, settings, status, engine: str,
                interrupted: bool = False) -> Trajectories:
         sw = lambda a: np.ascontiguousarray(a.swapaxes(0, 1))
-        tyres = [idx[0] for idx in first.road_ctrl]
         struts = list(first.actuator_ctrl)
+        if sim.drive is None:
+            point = [idx[0] for idx in first.road_ctrl]
+            tyre_force, tyre_length = self.force[:, :, point], self.length[:, :, point]
+        else:
+            tyre_force, tyre_length = self.tyre_force, self.tyre_length
         N = self.command.shape[0]
         m = first.model
         s = sw(self.s)
@@ -602,5 +641,5 @@ class _Recorder:
             x=np.einsum("kij,ktj->kti", sim.T, s), qpos=s[:, :, :m.nq] + sim.qpos_eq[:, None],
             qvel=s[:, :, m.nq:m.nq + m.nv], act=s[:, :, m.nq + m.nv:], road=heights[:-1],
             command=sw(self.command), ctrl=sw(self.ctrl[:, :, struts]), strut_force=sw(self.force[:, :, struts]),
-            tyre_force=sw(self.force[:, :, tyres]), tyre_length=sw(self.length[:, :, tyres]),
+            tyre_force=sw(tyre_force), tyre_length=sw(tyre_length),
             rate_limited=sw(self.limited), status=status, interrupted=interrupted, engine=engine)

@@ -23,6 +23,9 @@ Example (every key; paths are relative to the scenario file)::
     unilateral_tyre = true
     travel_limits = true
     travel_limit = 0.08
+    tyre = "point"                    # or "contact", "ring" (suspension_sim.tyres)
+    road_grid = 0.02                  # m, ring: the heightfield's spacing
+    speed = 10.0                      # m/s, ring: the car's speed where the road has none
     [actuator]
     force_limit = 3000.0              # N, MuJoCo forcerange
     rate_limit = 1e5                  # N/s, on the command
@@ -59,11 +62,12 @@ from .artifact import Artifact
 from .config import Table, load_toml
 from .controllers import CONTROLLER_KINDS, Controller, ControllerConfig
 from .errors import SuspensionSimError
-from .model import CompiledModel, PhysicsOptions, compile_model, corner_positions
+from .model import TYRES, CompiledModel, PhysicsOptions, compile_model, corner_positions
 from .parameters import resolve
 from .plants import get_model, nominal_values
 from .road import Road, WheelGeometry, parse_road
 from .runner import LoopSettings, Trajectories, run_batch, substeps
+from .tyres import run_physics
 from .uncertainty import Polytope, polytope
 
 CONTROLLERS = tuple(CONTROLLER_KINDS)
@@ -195,7 +199,9 @@ def _physics(t: Table, passive: bool, force_limit, lag) -> PhysicsOptions:
         travel_limit=_positive(t, "travel_limit", None) if t.has("travel_limit") else None,
         actuator_force_limit=force_limit, actuator_lag=lag, passive=passive,
         integrator=t.get("integrator", str, "RK4", choices=("RK4", "Euler", "implicit", "implicitfast")),
-        timestep=_positive(t, "timestep", 2e-4))
+        timestep=_positive(t, "timestep", 2e-4),
+        tyre=t.get("tyre", str, d.tyre, choices=TYRES), road_grid=_positive(t, "road_grid", d.road_grid),
+        speed=_positive(t, "speed", None) if t.has("speed") else None)
     t.done()
     return options
 
@@ -266,7 +272,7 @@ class Run:
         loop = s.loop if samples is None or samples == s.loop.samples else \
             replace(s.loop, duration=samples * s.loop.control_step)
         return run_batch(self.models, self.heights[:loop.samples + 1], self.controller, loop, s.actuator,
-                         labels=self.labels, progress=progress, threads=threads, engine=engine)
+                         labels=self.labels, progress=progress, threads=threads, engine=engine, road=self.road)
 
 
 def scenario_points(s: Scenario) -> list[tuple[str, dict[str, float]]]:
@@ -293,7 +299,8 @@ def build_run(s: Scenario, points: Sequence[tuple[str, Mapping[str, float]]] | N
         one (a campaign compiles the same points for every batch).
     """
     points = scenario_points(s) if points is None else points
-    models = [compiler(s.model, v, s.physics) for _, v in points]
+    physics = _reraise(s.file, lambda: run_physics(s.physics, s.road, s.loop.duration), "physics")
+    models = [_reraise(s.file, lambda: compiler(s.model, v, physics), "physics") for _, v in points]
     heights = sample_road(s.road, s.loop)
     controller, artifact = s.controller.build(models[0])
     ny = controller.law(len(models[0].states), s.loop.control_step).n_measured

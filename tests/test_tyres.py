@@ -206,3 +206,122 @@ def test_ring_tier_is_quarter_car_only_and_holds_no_potholes():
     cm = mj.compile_model("thesis-quarter", options=RING)
     with pytest.raises(mj.SuspensionSimError, match="no potholes"):
         mj.set_road_profile(cm, [0.0, 1.0], [0.0, -0.01])
+
+
+# ---------------------------------------------------------------- the tiers in the runner (scenarios)
+
+from dataclasses import asdict, replace   # noqa: E402
+from pathlib import Path   # noqa: E402
+
+from scenario_files import quarter_step   # noqa: E402
+from suspension_sim import metrics   # noqa: E402
+from suspension_sim.cli import main   # noqa: E402
+from suspension_sim.errors import SuspensionSimError   # noqa: E402
+from suspension_sim.scenario import build_run, load_scenario, parse_scenario, scenario_points   # noqa: E402
+from suspension_sim.config import load_toml   # noqa: E402
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def on_tier(s, tyre: str, **physics):
+    return replace(s, physics=replace(s.physics, tyre=tyre, **physics))
+
+
+def run_metrics(s, points=None):
+    r = build_run(s, points)
+    tr = r.simulate()
+    return r, tr, metrics.compute(tr, [mj.probes(m) for m in r.models])
+
+
+def metric_rel(a: metrics.Metrics, b: metrics.Metrics) -> dict:
+    """Relative difference of every numeric metric of ``a`` from ``b`` (absolute where ``b`` is 0)."""
+    out = {}
+    for k, v in asdict(b).items():
+        if isinstance(v, float):
+            out[k] = abs(asdict(a)[k] - v) / (abs(v) if v else 1.0)
+    return out
+
+
+@pytest.mark.parametrize("scenario,amplitude", [("quarter_step_h2gc_20", None), ("full_bump_50", 0.005)])
+def test_a_shipped_scenario_on_the_contact_tier_has_the_point_tiers_metrics(scenario, amplitude):
+    """Every metric of every simulation (nominal and polytope vertices) to <= 1e-4; the full car's bump
+    at 5 mm (the linear regime: at 5 cm its 50% vertices leave it)."""
+    s = load_scenario(REPO / "scenarios" / f"{scenario}.toml")
+    points = None
+    if amplitude is not None:
+        s = replace(s, road=replace(s.road, amplitude=tuple(np.sign(s.road.amplitude) * amplitude)))
+        points = scenario_points(s)[:1]
+    r_point, tr_point, point = run_metrics(s, points)
+    r_contact, tr_contact, contact = run_metrics(on_tier(s, "contact"), points)
+    assert tr_contact.engine == "batch" and r_contact.models[0].options.tyre == "contact"
+    assert all(m.ok for m in point + contact)
+    worst = max(max(metric_rel(c, p).values()) for c, p in zip(contact, point))
+    assert worst <= 1e-4
+
+
+def test_the_contact_tier_in_the_runner_steps_as_the_model_does():
+    """The runner's contact tier (mocap road held over each control step, a forward at its end for the
+    sensors) is bit for bit a plain loop of set_controls and mj_step."""
+    s = parse_scenario(load_toml_text(quarter_step('kind = "passive"', 0.2)))
+    r, tr, _ = run_metrics(on_tier(s, "contact"))
+    cm = r.models[0]
+    d = mujoco.MjData(cm.model)
+    mj.reset_to_equilibrium(cm, d)
+    nsub = round(s.loop.control_step / cm.model.opt.timestep)
+    x = [mj.plant_state(cm, d)]
+    for k in range(s.loop.samples):
+        mj.set_controls(cm, d, r.heights[k], np.zeros(1))
+        mujoco.mj_step(cm.model, d, nstep=nsub)
+        x.append(mj.plant_state(cm, d))
+    assert np.array_equal(tr.x[0], np.array(x))
+
+
+def load_toml_text(text: str) -> dict:
+    import tomllib
+    return tomllib.loads(text)
+
+
+def test_an_airborne_wheel_has_zero_tyre_force_in_the_metrics():
+    """A 10 cm drop under the passive car lifts the wheel off: exactly 0 N while airborne on the
+    contact tier, and the lift-off time within a control step of the point tier's."""
+    text = quarter_step('kind = "passive"', 0.5).replace("amplitude = 0.02", "amplitude = -0.1")
+    s = parse_scenario(load_toml_text(text))
+    _, tr_point, point = run_metrics(s)
+    _, tr, contact = run_metrics(on_tier(s, "contact"))
+    airborne = tr.tyre_force[0] <= 0
+    assert airborne.sum() >= 20 and (tr.tyre_force[0][airborne] == 0.0).all()
+    assert contact[0].lift_off_time > 0.02
+    assert abs(contact[0].lift_off_time - point[0].lift_off_time) <= s.loop.control_step
+
+
+def test_a_contact_tier_log_replays_bit_for_bit_and_names_its_tier(tmp_path, capsys):
+    sc = tmp_path / "contact.toml"
+    sc.write_text(quarter_step('kind = "passive"', 0.2, '[model.uncertainty]\nM_s = 0.2\n[physics]\ntyre = "contact"'))
+    log = tmp_path / "contact.mcap"
+    assert main(["run", str(sc), "-o", str(log), "-q"]) == 0
+    from suspension_sim.log import read_log
+    assert read_log(log, signals=False).metadata["suspension_sim"]["tyre"] == "contact"
+    capsys.readouterr()
+    assert main(["replay", str(log)]) == 0
+    out = capsys.readouterr().out
+    assert "identical" in out and "bit for bit" in out, out
+
+
+@pytest.mark.parametrize("physics,key,words", [
+    ('tyre = "radial"', "physics.tyre", "must be one of 'point', 'contact', 'ring'"),
+    ('tyre = "ring"', "physics.speed", "give the car's speed"),
+    ('tyre = "ring"\nspeed = -1.0', "physics.speed", "must be > 0"),
+    ('tyre = "contact"\nunilateral_tyre = false', "physics.unilateral_tyre", "only pushes"),
+])
+def test_a_wrong_tyre_setting_is_a_one_line_error_naming_its_key(physics, key, words, tmp_path, capsys):
+    sc = tmp_path / "bad.toml"
+    sc.write_text(quarter_step('kind = "passive"', 0.1, f"[physics]\n{physics}"))
+    assert main(["run", str(sc), "-o", str(tmp_path / "bad.mcap"), "-q"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and err.startswith("error:") and key in err and words in err, err
+
+
+def test_the_compiled_engine_refuses_a_contact_tier_in_one_line():
+    s = on_tier(parse_scenario(load_toml_text(quarter_step('kind = "passive"', 0.1))), "contact")
+    with pytest.raises(SuspensionSimError, match="the 'contact' tyre's road moves between physics steps"):
+        build_run(s).simulate(engine="compiled")

@@ -150,6 +150,24 @@
     <general name="strut_td" class="strut" joint="travel_td"/>
   </actuator>
 
+  <!-- what the loop records of each tyre: its contact force on the road (net, world frame), the
+       wheel centre's height over its equilibrium (the point tyre's actuator length), and the wheel's
+       acceleration, for the contact's share of the virtual mass (suspension_sim/tyres.py) -->
+  <sensor>
+    <contact name="tyre_force_de" geom1="tyre_de" geom2="road_de" data="force" reduce="netforce" num="1"/>
+    <contact name="tyre_force_dd" geom1="tyre_dd" geom2="road_dd" data="force" reduce="netforce" num="1"/>
+    <contact name="tyre_force_te" geom1="tyre_te" geom2="road_te" data="force" reduce="netforce" num="1"/>
+    <contact name="tyre_force_td" geom1="tyre_td" geom2="road_td" data="force" reduce="netforce" num="1"/>
+    <framepos name="wheel_height_de" objtype="site" objname="tyre_de" reftype="site" refname="road_ref_de"/>
+    <framepos name="wheel_height_dd" objtype="site" objname="tyre_dd" reftype="site" refname="road_ref_dd"/>
+    <framepos name="wheel_height_te" objtype="site" objname="tyre_te" reftype="site" refname="road_ref_te"/>
+    <framepos name="wheel_height_td" objtype="site" objname="tyre_td" reftype="site" refname="road_ref_td"/>
+    <accelerometer name="wheel_acc_de" site="tyre_de"/>
+    <accelerometer name="wheel_acc_dd" site="tyre_dd"/>
+    <accelerometer name="wheel_acc_te" site="tyre_te"/>
+    <accelerometer name="wheel_acc_td" site="tyre_td"/>
+  </sensor>
+
   <keyframe>
     <key name="equilibrium" qpos="0 0 0 0 0 0 0" qvel="0 0 0 0 0 0 0" ctrl="4444.944827586206 4444.944827586206 2716.3551724137933 2716.3551724137933"/>
   </keyframe>

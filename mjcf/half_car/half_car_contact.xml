@@ -109,6 +109,18 @@
     <general name="strut_t" class="strut" joint="travel_t"/>
   </actuator>
 
+  <!-- what the loop records of each tyre: its contact force on the road (net, world frame), the
+       wheel centre's height over its equilibrium (the point tyre's actuator length), and the wheel's
+       acceleration, for the contact's share of the virtual mass (suspension_sim/tyres.py) -->
+  <sensor>
+    <contact name="tyre_force_d" geom1="tyre_d" geom2="road_d" data="force" reduce="netforce" num="1"/>
+    <contact name="tyre_force_t" geom1="tyre_t" geom2="road_t" data="force" reduce="netforce" num="1"/>
+    <framepos name="wheel_height_d" objtype="site" objname="tyre_d" reftype="site" refname="road_ref_d"/>
+    <framepos name="wheel_height_t" objtype="site" objname="tyre_t" reftype="site" refname="road_ref_t"/>
+    <accelerometer name="wheel_acc_d" site="tyre_d"/>
+    <accelerometer name="wheel_acc_t" site="tyre_t"/>
+  </sensor>
+
   <keyframe>
     <key name="equilibrium" qpos="0 0 0 0" qvel="0 0 0 0" ctrl="3720.5333333333338 2557.8666666666672"/>
   </keyframe>

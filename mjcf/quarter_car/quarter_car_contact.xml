@@ -91,6 +91,15 @@
     <general name="strut" class="strut" joint="travel"/>
   </actuator>
 
+  <!-- what the loop records of each tyre: its contact force on the road (net, world frame), the
+       wheel centre's height over its equilibrium (the point tyre's actuator length), and the wheel's
+       acceleration, for the contact's share of the virtual mass (suspension_sim/tyres.py) -->
+  <sensor>
+    <contact name="tyre_force" geom1="tyre" geom2="road" data="force" reduce="netforce" num="1"/>
+    <framepos name="wheel_height" objtype="site" objname="tyre" reftype="site" refname="road_ref"/>
+    <accelerometer name="wheel_acc" site="tyre"/>
+  </sensor>
+
   <keyframe>
     <key name="equilibrium" qpos="0 0" qvel="0 0" ctrl="2834.109"/>
   </keyframe>

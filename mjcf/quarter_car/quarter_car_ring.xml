@@ -106,6 +106,14 @@
     <general name="strut" class="strut" joint="travel"/>
   </actuator>
 
+  <!-- what the loop records of the tyre: the ring's contact force on the road (net, world frame),
+       the wheel centre's height over its equilibrium, and the tread spring's compression -->
+  <sensor>
+    <contact name="tyre_force" geom1="tyre" geom2="road" data="force" reduce="netforce" num="1"/>
+    <framepos name="wheel_height" objtype="site" objname="tyre" reftype="site" refname="road_ref"/>
+    <jointpos name="tread" joint="tread"/>
+  </sensor>
+
   <keyframe>
     <key name="equilibrium" qpos="0 0" qvel="0 0" ctrl="2834.109"/>
   </keyframe>
