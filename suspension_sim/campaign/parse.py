@@ -7,17 +7,19 @@ from __future__ import annotations
 
 import copy
 import itertools
+import math
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Mapping
 
 import numpy as np
 
-from .. import resources
-from ..config import Table, load_toml
+from .. import budget, resources
+from ..config import MAX_COUNT, MAX_SECONDS, Table, check_count, check_number, load_toml
 from ..artifact import load_artifact
 from ..errors import SuspensionSimError
 from ..model import compile_model
+from ..parameters import RANGE_FACTOR, check_range
 from ..plants import get_model, nominal_values
 from ..scenario import parse_scenario
 from ..uncertainty import polytope
@@ -27,6 +29,12 @@ PHYSICS_SWITCHES = ("unilateral_tyre", "travel_limits")
 WORST_METRICS = ("peak_body_acceleration", "rms_body_acceleration", "iso_wk_rms", "peak_travel",
                  "peak_tyre_deflection", "dynamic_load_ratio", "lift_off_time", "peak_actuator_force",
                  "rms_actuator_force", "saturation_time", "measured_cost", "cost_energy")
+#: The most worst-run logs per controller (``worst_logs``, ``--worst``): each is a re-run and an MCAP file.
+MAX_WORST_LOGS = 1000
+#: The most simulations of one campaign (points x batches): a day of MuJoCo and more on two cores.
+MAX_SIMULATIONS = MAX_COUNT
+#: The largest seed (TOML's largest integer).
+MAX_SEED = 2 ** 63 - 1
 
 @dataclass(frozen=True)
 class Point:
@@ -110,9 +118,7 @@ def parse_campaign(data: Mapping[str, Any], name: str = "campaign", file: str | 
     top = Table(data, "", file)
     base_dir = Path(file).resolve().parent if file else Path.cwd()
     description = top.get("description", str, "")
-    seed = top.get("seed", int, 0)
-    if seed < 0:
-        raise top.error("seed", f"must be >= 0, got {seed}")
+    seed = top.count("seed", 0, maximum=MAX_SEED)
     base, base_file = _base(top, base_dir, file)
     model = base["model"]["name"]
     try:
@@ -131,12 +137,13 @@ def parse_campaign(data: Mapping[str, Any], name: str = "campaign", file: str | 
         raise top.error("controllers", "empty sweep: no controller")
 
     points_tab = top.table("points")
-    points, params = _points(points_tab, model, scenario.parameters, uncertainty, controllers, seed, file)
+    points, params = _points(points_tab, scenario, uncertainty, controllers, seed, file)
     roads_tab = top.table("roads")
     faults_tab = top.table("faults")
     physics_tab = top.table("physics")
     variants, road_keys = _variants(base, roads_tab, faults_tab, physics_tab, file)
-    worst_logs = top.get("worst_logs", int, 0)
+    _check_simulations(len(points), len(controllers) * len(variants), file)
+    worst_logs = top.count("worst_logs", 0, maximum=MAX_WORST_LOGS)
     worst_by = top.get("worst_by", str, "peak_body_acceleration", choices=WORST_METRICS)
     top.done()
     for v in variants:   # validate every road, fault and physics combination before running any
@@ -166,8 +173,7 @@ PASSIVE = ControllerEntry("passive", "passive")
 def check_worst(c: Campaign, n: int, key: str = "worst_logs") -> None:
     """Raise the one-line error for a worst-log count ``n`` that cannot be honoured."""
     file = c.file if key == "worst_logs" else None   # a command-line flag is not in the file
-    if n < 0:
-        raise SuspensionSimError(f"must be >= 0, got {n}", file=file, key=key)
+    check_count(n, file=file, key=key, maximum=MAX_WORST_LOGS)
     noise = np.atleast_1d(np.asarray(c.base["controller"].get("noise", 0.0), float))
     if n and np.any(noise != 0):
         raise SuspensionSimError("cannot log single runs of a campaign with measurement noise (the noise is "
@@ -226,29 +232,44 @@ def _base(top: Table, base_dir: Path, file) -> tuple[dict, str | None]:
     # [physics] is the campaign's own table (scalars override, lists sweep): see _variants
     inline = {k: top.raw(k) for k in ("model", "actuator", "road", "timing", "controller", "fault")
               if top.has(k)}
+    for k, v in inline.items():
+        if k != "fault" and not isinstance(v, Mapping):
+            raise top.error(k, f"must be a table, got {type(v).__name__}")
     if top.has("scenario"):
         path = (base_dir / top.get("scenario", str)).resolve()
         data = load_toml(path)
         data.pop("description", None)
+        for k in ("model", "actuator", "road", "timing", "controller"):
+            if k in data and not isinstance(data[k], Mapping):
+                raise SuspensionSimError(f"must be a table, got {type(data[k]).__name__}", file=str(path), key=k)
         for k, v in inline.items():   # inline tables override the base scenario's, key by key
-            if k == "fault" or not isinstance(v, Mapping):
+            if k == "fault":
                 data[k] = copy.deepcopy(v)
             else:
                 data[k] = {**(data.get(k) or {}), **copy.deepcopy(v)}
         sdir = path.parent
         sfile = str(path)
+        if "model" not in data:
+            raise SuspensionSimError("missing required table [model] (in the base scenario, or inline in the "
+                                     "campaign)", file=str(path), key="model")
     else:
         if "model" not in inline:
             raise top.error("scenario", "missing: a base scenario path or inline [model], [road], [timing] tables")
         data = copy.deepcopy(inline)
         sdir, sfile = base_dir, file
+    if not isinstance(data["model"].get("name"), str):
+        where = file if "model" in inline else sfile
+        if "name" not in data["model"]:
+            raise SuspensionSimError("missing required key", file=where, key="model.name")
+        raise SuspensionSimError(f"expected a string (a model name), got {data['model']['name']!r}"[:120],
+                                 file=where, key="model.name")
     ctl = dict(data.get("controller") or {})
     ctl.pop("kind", None)
     ctl.pop("path", None)
     ctl.pop("damping", None)
     data["controller"] = ctl
     road = dict(data.get("road") or {"kind": "none"})
-    if road.get("kind") == "csv" and "path" in road:
+    if road.get("kind") == "csv" and isinstance(road.get("path"), str):
         road["path"] = str((sdir / road["path"]).resolve())
     data["road"] = road
     data.setdefault("timing", {})
@@ -303,27 +324,25 @@ def _synthesize(spec_path: Path, synth_dir: Path | None) -> Path:
     return out
 
 
-def _number_list(t: Table, key: str, default, minimum=None) -> list[float]:
+def _number_list(t: Table, key: str, default, **bounds) -> list[float]:
+    """A number or a non-empty list of them (a sweep), each finite and within ``bounds`` (as
+    :func:`~suspension_sim.config.check_number`)."""
     value = t.get(key, (list, float), default)
     values = value if isinstance(value, list) else [value]
     if not values:
         raise t.error(key, "empty sweep")
-    out = []
-    for v in values:
-        if isinstance(v, bool) or not isinstance(v, (int, float)):
-            raise t.error(key, f"must be numbers, got {v!r}")
-        if minimum is not None and not v > minimum:
-            raise t.error(key, f"must be > {minimum:g}, got {v!r}")
-        out.append(float(v))
-    return out
+    if len(values) > MAX_COUNT:
+        raise t.error(key, f"must be <= {MAX_COUNT} values, got {len(values)}")
+    return [check_number(v, file=t.file, key=t.key(key), **bounds) for v in values]
 
 
-def _points(t: Table, model, overrides, uncertainty, controllers, seed, file):
-    nominal = nominal_values(model, overrides)
+def _points(t: Table, scenario, overrides_uncertainty, controllers, seed, file):
+    model = scenario.model
+    nominal = nominal_values(model, scenario.parameters)
     spec = t.raw("uncertainty", None)
     if spec is not None and not isinstance(spec, Mapping):
         raise t.error("uncertainty", "must be a table {parameter = half-range or [low, high]}")
-    spec = dict(spec) if spec is not None else uncertainty
+    spec = dict(spec) if spec is not None else overrides_uncertainty
     if not spec:
         arts = [c for c in controllers if c.kind == "artifact"]
         spec = dict(load_artifact(arts[0].path).uncertainty) if arts else {}
@@ -333,19 +352,22 @@ def _points(t: Table, model, overrides, uncertainty, controllers, seed, file):
         raise SuspensionSimError(exc.message, file=file, key=exc.key) from None
     want_nominal = t.get("nominal", bool, True)
     want_vertices = t.get("vertices", bool, True)
-    interior = t.get("interior", int, 0)
-    if interior < 0:
-        raise t.error("interior", f"must be >= 0, got {interior}")
-    scale = _number_list(t, "scale", [], minimum=0.0) if t.has("scale") else []
+    interior = t.count("interior", 0)
+    # factors on the nominal value (beyond) or the polytope's half-widths (scale): as far as a parameter may go
+    scale = _number_list(t, "scale", [], above=0.0, at_most=RANGE_FACTOR) if t.has("scale") else []
     beyond_tab = t.table("beyond")
     beyond = {}
     for p in list(beyond_tab.data):
         if p not in nominal:
             raise beyond_tab.error(p, f"unknown parameter {p!r} for model {model!r}")
-        beyond[p] = _number_list(beyond_tab, p, None, minimum=0.0)
+        beyond[p] = _number_list(beyond_tab, p, None, above=0.0, at_most=RANGE_FACTOR)
     beyond_tab.done()
     t.done()
     names = list(box.names) + [p for p in beyond if p not in box.names]
+    n_corners = 2 ** len(box.names) if box.names else 0
+    estimate = (int(want_nominal) + (n_corners if want_vertices else 0) + interior + len(scale) * n_corners
+                + sum(map(len, beyond.values())))
+    _check_batch_size(scenario, nominal, estimate, file)
 
     def dist(v):
         return max((abs(v[n] / nominal[n] - 1) if nominal[n] else abs(v[n]) for n in names), default=0.0)
@@ -373,16 +395,48 @@ def _points(t: Table, model, overrides, uncertainty, controllers, seed, file):
                 v[n] = nominal[n] + s * (x - nominal[n])
             if any(v[n] <= 0 for n in box.names):
                 raise t.error("scale", f"factor {s:g} puts a parameter at or below 0")
+            _check_point(model, v, box.names, file, t.key("scale"))
             points.append(Point(f"scale {s:g} vertex {i + 1} ({label(v)})", "scaled", v, dist(v)))
     for p, factors in beyond.items():
         for f in factors:
             v = dict(nominal)
             v[p] = nominal[p] * f
+            _check_point(model, v, (p,), file, beyond_tab.key(p))
             points.append(Point(f"beyond {p} x{f:g} ({label(v)})", "beyond", v, dist(v)))
     if not points:
         raise SuspensionSimError("empty sweep: no parameter point (nominal, vertices, interior, scale, beyond)",
                                  file=file, key="points")
     return _distinct(points), tuple(names)
+
+
+def _check_point(model: str, values: Mapping[str, float], names, file, key: str) -> None:
+    """Each of ``names`` in ``values`` within its physical range (:func:`~suspension_sim.parameters.check_range`)."""
+    for n in names:
+        try:
+            check_range(model, n, values[n], key)
+        except SuspensionSimError as exc:
+            raise SuspensionSimError(f"{n} = {values[n]:g}: {exc.message}", file=file, key=key) from None
+
+
+def _check_batch_size(scenario, nominal: Mapping[str, float], n_points: int, file) -> None:
+    """One batch runs every point at once: its records and MuJoCo steps within :mod:`~suspension_sim.budget`'s
+    limit, checked before a point is generated (a batch is one :func:`~suspension_sim.runner.run_batch`)."""
+    if n_points > MAX_SIMULATIONS:
+        raise SuspensionSimError(f"{n_points} parameter points, past the limit of {MAX_SIMULATIONS}",
+                                 file=file, key="points")
+    first = compile_model(scenario.model, dict(sorted(nominal.items())), scenario.physics)
+    loop = scenario.loop
+    samples = loop.duration / loop.control_step + 1
+    what = f"each batch of the campaign ({n_points} parameter point(s))"
+    budget.check(samples, budget.signals(first), n_points, what=what, file=file, key="points")
+    budget.check_steps(loop.duration / first.model.opt.timestep, n_points, what=what, file=file, key="points")
+
+
+def _check_simulations(n_points: int, n_batches: int, file) -> None:
+    if n_points * n_batches > MAX_SIMULATIONS:
+        raise SuspensionSimError(f"{n_points} point(s) x {n_batches} batch(es) = {n_points * n_batches} "
+                                 f"simulations, past the limit of {MAX_SIMULATIONS}: sweep fewer roads, faults, "
+                                 f"physics cases or controllers", file=file, key="points")
 
 
 def _distinct(points: list[Point]) -> list[Point]:
@@ -412,6 +466,7 @@ def _variants(base, roads: Table, faults: Table, physics: Table, file):
     if "kind" in fixed and fixed["kind"] != base["road"].get("kind"):
         road_base = dict(fixed)
     road_keys = tuple(swept)
+    _check_sweep(math.prod(map(len, swept.values())), file, "roads")
     road_variants = []
     for combo in itertools.product(*swept.values()):
         sw = dict(zip(road_keys, combo))
@@ -423,8 +478,9 @@ def _variants(base, roads: Table, faults: Table, physics: Table, file):
             raise faults.error("actuator", "empty sweep")
         if not all(isinstance(a, str) for a in actuators):
             raise faults.error("actuator", "must be actuator names or \"all\"")
-        levels = _number_list(faults, "efficiency", [0.0])
-        times = _number_list(faults, "time", [0.0])
+        levels = _number_list(faults, "efficiency", [0.0], at_least=0.0, at_most=1.0)
+        times = _number_list(faults, "time", [0.0], at_least=0.0, at_most=MAX_SECONDS)
+        _check_sweep(len(road_variants) * len(actuators) * len(levels) * len(times), file, "faults")
         static = faults.get("static", bool, False)
         include_none = faults.get("include_none", bool, False)
         fault_variants = [((), None)] if include_none else []
@@ -452,10 +508,19 @@ def _variants(base, roads: Table, faults: Table, physics: Table, file):
         else:
             fixed_p[k] = v
     physics.done()
+    n_faults = len(fault_variants)
+    _check_sweep(len(road_variants) * n_faults * math.prod(map(len, swept_p.values())), file, "physics")
     phys_variants = [{**phys_base, **fixed_p, **dict(zip(swept_p, c))} for c in itertools.product(*swept_p.values())]
     variants = [Variant(r, rs, f, fl, p) for (r, rs), (f, fl), p in
                 itertools.product(road_variants, fault_variants, phys_variants)]
     return variants, road_keys
+
+
+def _check_sweep(n: int, file, key: str) -> None:
+    """The road x fault x physics combinations, counted before they are expanded."""
+    if n > MAX_SIMULATIONS:
+        raise SuspensionSimError(f"{n} road/fault/physics combinations, past the limit of {MAX_SIMULATIONS}",
+                                 file=file, key=key)
 
 
 def scenario_data(base: dict, v: Variant, c: ControllerEntry) -> dict:

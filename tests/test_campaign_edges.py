@@ -1,0 +1,136 @@
+"""Campaigns at the edges (#12): every bad value is one line naming file, key and value, with exit code 2;
+every count is bounded and a batch's size is estimated before anything is allocated.
+
+Each case is the tiny quarter-car campaign below with one change, run through the command line.
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from suspension_sim import budget
+from suspension_sim.cli import main
+
+REPO = Path(__file__).resolve().parents[1]
+LQR = REPO / "controllers" / "thesis_quarter_lqr.json"
+
+BASE = f'''controllers = ["{LQR}"]
+baselines = false
+[model]
+name = "thesis-quarter"
+[road]
+kind = "step"
+amplitude = 0.02
+[timing]
+control_step = 1e-3
+duration = 0.2
+[points]
+uncertainty = {{M_s = 0.2}}
+interior = 2
+'''
+
+
+def campaign(tmp_path: Path, text: str) -> Path:
+    path = tmp_path / "c.toml"
+    path.write_text(text)
+    return path
+
+
+def one_line_error(capsys, path: Path, *options: str) -> str:
+    """Run the campaign; it must fail with exit 2 and exactly one ``error:`` line on stderr."""
+    code = main([*options, "campaign", str(path), "-q", "--workers", "1", "--no-plots",
+                 "-o", str(path.parent / "out")])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: "), err
+    assert not (path.parent / "out" / "results.csv").exists()
+    return lines[0]
+
+
+def test_an_inline_model_without_a_name_is_one_line(tmp_path, capsys):
+    path = campaign(tmp_path, BASE.replace('name = "thesis-quarter"\n', ""))
+    assert one_line_error(capsys, path) == f"error: {path}: model.name: missing required key"
+
+
+def test_a_model_name_that_is_not_a_string_is_one_line(tmp_path, capsys):
+    path = campaign(tmp_path, BASE.replace('name = "thesis-quarter"', "name = 3"))
+    assert one_line_error(capsys, path) == f"error: {path}: model.name: expected a string (a model name), got 3"
+
+
+def test_a_base_scenario_without_a_model_is_one_line_naming_it(tmp_path, capsys):
+    scenario = tmp_path / "s.toml"
+    scenario.write_text('description = "no model"\n[road]\nkind = "none"\n[timing]\nduration = 0.1\n')
+    path = campaign(tmp_path, f'scenario = "s.toml"\ncontrollers = ["{LQR}"]\n')
+    assert one_line_error(capsys, path) == (f"error: {scenario}: model: missing required table [model] "
+                                            f"(in the base scenario, or inline in the campaign)")
+
+
+def test_a_table_that_is_a_number_is_one_line(tmp_path, capsys):
+    path = campaign(tmp_path, "controller = 1e9\n" + BASE)
+    assert one_line_error(capsys, path) == f"error: {path}: controller: must be a table, got float"
+
+
+@pytest.mark.parametrize("old, new, key, message", [
+    ("interior = 2", "interior = 1000000000", "points.interior", "must be <= 1000000, got 1000000000"),
+    ("interior = 2", "interior = 1e9", "points.interior", "expected an integer, got 1000000000.0"),
+    ("interior = 2", "interior = -1", "points.interior", "must be >= 0, got -1"),
+    ("baselines = false", "baselines = false\nworst_logs = 1000000000", "worst_logs",
+     "must be <= 1000, got 1000000000"),
+    ("baselines = false", "baselines = false\nseed = -3", "seed", "must be >= 0, got -3"),
+    ("interior = 2", "scale = [nan]", "points.scale", "must be finite, got nan"),
+    ("interior = 2", "scale = [1e300]", "points.scale", "must be <= 1e+06, got 1e+300"),
+    ("interior = 2", "scale = [0.0]", "points.scale", "must be > 0, got 0"),
+    ("interior = 2", "beyond = {M_s = [inf]}", "points.beyond.M_s", "must be finite, got inf"),
+    ("interior = 2", "beyond = {M_s = [-2.0]}", "points.beyond.M_s", "must be > 0, got -2"),
+    ("interior = 2", "beyond = {M_s = [1e-7]}", "points.beyond.M_s",
+     "M_s = 2.858e-06: 2.858e-06 is more than 1e+06 times away from the nominal 28.58 kg"),
+])
+def test_bad_counts_and_factors_are_one_line(tmp_path, capsys, old, new, key, message):
+    path = campaign(tmp_path, BASE.replace(old, new))
+    assert one_line_error(capsys, path) == f"error: {path}: {key}: {message}"
+
+
+@pytest.mark.parametrize("table, key, message", [
+    ("efficiency = [nan]", "faults.efficiency", "must be finite, got nan"),
+    ("efficiency = [5.0]", "faults.efficiency", "must be <= 1, got 5"),
+    ("efficiency = [-0.5]", "faults.efficiency", "must be >= 0, got -0.5"),
+    ("time = [inf]", "faults.time", "must be finite, got inf"),
+    ("time = [1e300]", "faults.time", "must be <= 1e+06, got 1e+300"),
+    ("time = [-1.0]", "faults.time", "must be >= 0, got -1"),
+    ("time = []", "faults.time", "empty sweep"),
+])
+def test_bad_fault_levels_are_one_line(tmp_path, capsys, table, key, message):
+    path = campaign(tmp_path, BASE + f"[faults]\n{table}\n")
+    assert one_line_error(capsys, path) == f"error: {path}: {key}: {message}"
+
+
+def test_a_batch_past_the_size_limit_is_refused_before_its_points_are_drawn(tmp_path, capsys, monkeypatch):
+    monkeypatch.delenv(budget.ENVIRONMENT, raising=False)   # --max-values sets it: undone after the test
+    path = campaign(tmp_path, BASE.replace("interior = 2", "interior = 100000"))
+    line = one_line_error(capsys, path)
+    assert line == (f"error: {path}: points: each batch of the campaign (100003 parameter point(s)) would hold "
+                    f"201 samples x 24 signals x 1e+05 simulation(s) = 4.82e+08 values, past the limit of 2e+08; "
+                    f"raise it with --max-values N (or SUSPENSION_SIM_MAX_VALUES)")
+    # the same option as run's lowers (or raises) the limit
+    monkeypatch.setenv(budget.ENVIRONMENT, str(budget.DEFAULT_LIMIT))
+    line = one_line_error(capsys, campaign(tmp_path, BASE), "--max-values", "1000")
+    assert "= 2.41e+04 values, past the limit of 1e+03; raise it with --max-values N" in line
+
+
+def test_a_sweep_past_the_simulation_limit_is_refused_before_it_is_expanded(tmp_path, capsys):
+    sweep = "[0.01, 0.02, 0.03, 0.04, 0.05, 0.06, 0.07, 0.08, 0.09, 0.1]"
+    path = campaign(tmp_path, BASE + "[roads]\n" + "".join(f"{k} = {sweep}\n" for k in
+                                                           ("amplitude", "a", "b", "c", "d", "e", "f")))
+    assert one_line_error(capsys, path) == (f"error: {path}: roads: 10000000 road/fault/physics combinations, "
+                                            f"past the limit of 1000000")
+
+
+def test_a_controller_with_a_nan_gain_is_refused_not_run_to_divergence(tmp_path, capsys):
+    art = json.loads(LQR.read_text())
+    art["K"][0][0] = float("nan")
+    (tmp_path / "nan.json").write_text(json.dumps(art))
+    path = campaign(tmp_path, BASE.replace(str(LQR), str(tmp_path / "nan.json")))
+    assert one_line_error(capsys, path) == f"error: {tmp_path / 'nan.json'}: K: must be finite, got nan"
