@@ -17,11 +17,9 @@ from __future__ import annotations
 import base64
 import html
 import io
-import os
-import tempfile
 from pathlib import Path
 
-from .errors import SuspensionSimError
+from .files import write_bytes
 
 _CSS = """
 body { font-family: Georgia, serif; max-width: 68em; margin: 2em auto; padding: 0 1em; color: #222; }
@@ -95,22 +93,6 @@ def _cell(c) -> str:
 
 
 def write_file(path: str | Path, data: str | bytes) -> Path:
-    """Write ``data`` to ``path`` atomically (a temporary file in the same folder, then :func:`os.replace`)."""
-    path = Path(path)
-    raw = data.encode("utf-8") if isinstance(data, str) else data
-    try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    except OSError as exc:
-        raise SuspensionSimError(f"cannot write ({exc.strerror})", file=str(path)) from None
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(raw)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except OSError as exc:
-        Path(tmp).unlink(missing_ok=True)
-        raise SuspensionSimError(f"cannot write ({exc.strerror})", file=str(path)) from None
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    """Write ``data`` to ``path`` atomically (:func:`suspension_sim.files.write_bytes`: a temporary file in the
+    same folder, fsynced, then renamed); a full disk or a read-only folder is one line, the previous file kept."""
+    return write_bytes(path, data.encode("utf-8") if isinstance(data, str) else data)

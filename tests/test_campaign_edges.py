@@ -6,6 +6,10 @@ Each case is the tiny quarter-car campaign below with one change, run through th
 from __future__ import annotations
 
 import json
+import os
+import subprocess
+import sys
+import textwrap
 from pathlib import Path
 
 import pytest
@@ -134,3 +138,98 @@ def test_a_controller_with_a_nan_gain_is_refused_not_run_to_divergence(tmp_path,
     (tmp_path / "nan.json").write_text(json.dumps(art))
     path = campaign(tmp_path, BASE.replace(str(LQR), str(tmp_path / "nan.json")))
     assert one_line_error(capsys, path) == f"error: {tmp_path / 'nan.json'}: K: must be finite, got nan"
+
+
+# ---------------------------------------------------------------- atomic outputs, a full disk, resume
+
+def _mount(path: Path, options: str) -> bool:
+    path.mkdir(parents=True, exist_ok=True)
+    return subprocess.run(["mount", "-t", "tmpfs", "-o", options, "tmpfs", str(path)],
+                          capture_output=True).returncode == 0
+
+
+@pytest.fixture
+def small_fs(tmp_path):
+    """A 256 KiB tmpfs: a disk that fills up for real (root only)."""
+    where = tmp_path / "small"
+    if os.geteuid() != 0 or not _mount(where, "size=256k"):
+        pytest.skip("cannot mount a tmpfs here (not root)")
+    yield where
+    subprocess.run(["umount", str(where)], check=True)
+
+
+SWEEP = BASE + "[roads]\namplitude = [0.01, 0.015, 0.02, 0.025, 0.03, 0.035]\n"
+
+
+def _lines(path: Path) -> list[bytes]:
+    return path.read_bytes().splitlines(keepends=True)
+
+
+def test_a_full_disk_mid_campaign_is_one_line_keeps_whole_rows_and_resume_is_exact(tmp_path, small_fs, capsys):
+    """The campaign runs on a disk that fills up after about half of its rows: one line, exit 2, only whole
+    rows in results.csv, each as the campaign writes it; with space again, the rerun resumes and the
+    file equals an uninterrupted campaign's, byte for byte (0 rows lost, 0 duplicated)."""
+    ref = campaign(tmp_path, SWEEP)
+    assert main(["campaign", str(ref), "-q", "--workers", "1", "--no-plots", "-o", str(tmp_path / "ref")]) == 0
+    capsys.readouterr()
+    reference = (tmp_path / "ref" / "results.csv").read_bytes()
+    n_rows = len(reference.splitlines()) - 1
+    assert n_rows == 6 * 5
+    path = small_fs / "c.toml"
+    path.write_text(SWEEP)
+    out = small_fs / "out"
+    free = os.statvfs(small_fs).f_bavail * os.statvfs(small_fs).f_frsize
+    (small_fs / "filler").write_bytes(b"x" * (free - len(reference) // 2))
+    code = main(["campaign", str(path), "-q", "--workers", "1", "--no-plots", "-o", str(out)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and err == [f"error: {out / 'results.csv'}: cannot write (No space left on device)"]
+    partial = _lines(out / "results.csv")
+    assert 1 < len(partial) < n_rows + 1                 # some batches were written, not all
+    assert partial[0] == reference.splitlines(keepends=True)[0]
+    assert set(partial) <= set(reference.splitlines(keepends=True))   # whole rows, as written, none torn
+    assert not [p for p in out.iterdir() if p.name.endswith(".tmp")]
+    (small_fs / "filler").unlink()
+    assert main(["campaign", str(path), "-q", "--workers", "1", "--no-plots", "-o", str(out)]) == 0
+    done = len(partial) - 1
+    assert f"{n_rows - done} simulation(s) run, {done} resumed" in capsys.readouterr().out
+    assert (out / "results.csv").read_bytes() == reference
+
+
+def test_a_failed_append_is_cut_off_and_a_torn_line_never_joins_new_rows(tmp_path):
+    """Under a file-size limit (the kernel's RLIMIT_FSIZE, in a child) an append that does not fit is
+    undone; a torn last line (a process killed mid-append) is cut off before the next rows."""
+    from suspension_sim.campaign.results import append_rows, read_results
+    header = ["job", "value"]
+    path = tmp_path / "results.csv"
+    append_rows(path, header, [{"job": "a", "value": 1.5}, {"job": "b", "value": 2.5}])
+    before = path.read_bytes()
+    code = textwrap.dedent(f"""
+        import resource, signal
+        from pathlib import Path
+        from suspension_sim.campaign.results import append_rows
+        from suspension_sim.errors import SuspensionSimError
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        resource.setrlimit(resource.RLIMIT_FSIZE, ({len(before) + 10}, {len(before) + 10}))
+        try:
+            append_rows(Path({str(path)!r}), ["job", "value"], [{{"job": "c" * 40, "value": 3.5}}])
+        except SuspensionSimError as exc:
+            print(exc)
+    """)
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert proc.stdout.strip() == f"{path}: cannot write (File too large)" and proc.stderr == ""
+    assert path.read_bytes() == before
+    with path.open("ab") as f:
+        f.write(b"d,4.2")                     # a row torn after its last comma: its cells look complete
+    assert list(read_results(path, header)) == ["a", "b"]
+    append_rows(path, header, [{"job": "e", "value": 5.5}])
+    assert path.read_bytes() == before + b"e,5.5\n"
+
+
+def test_a_results_file_that_is_not_text_is_one_line(tmp_path, capsys):
+    path = campaign(tmp_path, BASE)
+    (tmp_path / "out").mkdir()
+    (tmp_path / "out" / "results.csv").write_bytes(b"\xff\xfe\x00garbage\n")
+    code = main(["campaign", str(path), "-q", "--workers", "1", "--no-plots", "-o", str(tmp_path / "out")])
+    assert code == 2
+    assert capsys.readouterr().err.strip() == (f"error: {tmp_path / 'out' / 'results.csv'}: not UTF-8 text "
+                                               f"(byte 0xff at offset 0)")

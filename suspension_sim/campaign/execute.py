@@ -18,6 +18,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from ..errors import SuspensionSimError
+from ..files import write_text
 from .jobs import Job, jobs, run_job
 from .parse import Campaign, check_worst
 from .plots import make_plots
@@ -81,8 +82,8 @@ def run_campaign(c: Campaign, out_dir: str | Path, scheduler: str | None = None,
     seconds = time.perf_counter() - start
     rows = results.rewrite(all_jobs)
     summaries = summarize(rows, c)
-    (out / "summary.json").write_text(json.dumps(summaries, indent=1, default=_json) + "\n")
-    (out / "summary.txt").write_text(format_summary(summaries, c) + "\n")
+    write_text(out / "summary.json", json.dumps(summaries, indent=1, default=_json) + "\n")
+    write_text(out / "summary.txt", format_summary(summaries, c) + "\n")
     if plots:
         make_plots(rows, c, out / "plots")
     logs = write_worst_logs(c, all_jobs, rows, out / "worst", n_worst, say) if n_worst else []

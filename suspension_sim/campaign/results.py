@@ -13,7 +13,9 @@ import os
 from pathlib import Path
 from typing import Sequence
 
+from ..config import read_text
 from ..errors import SuspensionSimError
+from ..files import atomic_open, cannot_write, signals_held
 from .jobs import COLUMNS, Job
 from .parse import Campaign
 
@@ -46,11 +48,15 @@ class ResultsFile:
 
 
 def read_results(path: Path, header: list[str]) -> dict[str, dict]:
-    """Rows already in ``path`` (with the same columns), by job key; a torn last line is dropped."""
+    """Rows already in ``path`` (with the same columns), by job key; a torn last line is dropped (and a file
+    without one whole line, a header torn by a kill, holds no rows)."""
     if not path.is_file():
         return {}
-    with path.open(newline="") as f:
-        reader = csv.reader(f)
+    text = read_text(path, "a results file (CSV)")
+    if "\n" not in text:
+        return {}
+    try:   # only whole lines: a last one without its newline is torn, even where its cells look complete
+        reader = csv.reader(io.StringIO(text[:text.rindex("\n") + 1], newline=""))
         head = next(reader, None)
         if head != header:
             raise SuspensionSimError("has other columns than this campaign's: use another output directory",
@@ -60,6 +66,8 @@ def read_results(path: Path, header: list[str]) -> dict[str, dict]:
             if len(rec) == len(header):
                 row = dict(zip(header, rec))
                 rows[row["job"]] = typed_row(row)
+    except csv.Error as exc:
+        raise SuspensionSimError(f"malformed CSV ({exc}): use another output directory", file=str(path)) from None
     return rows
 
 
@@ -77,27 +85,67 @@ def typed_row(row: dict) -> dict:
 
 
 def append_rows(path: Path, header: list[str], rows: list[dict]) -> None:
-    new = not path.is_file()
-    buf = io.StringIO()
+    """Append ``rows`` (and the header, to a new file) and fsync: all of them, or none.
+
+    A write that fails (a full disk, a file-size limit) is cut off again, so the rows already there stay
+    exactly as they were and a rerun resumes from them; an interrupt waits until the rows are down.  A torn
+    last line left by a process killed mid-append is cut off first, so it cannot join the new rows.
+    """
+    head, buf = io.StringIO(), io.StringIO()
+    csv.DictWriter(head, fieldnames=header, lineterminator="\n").writeheader()
     w = csv.DictWriter(buf, fieldnames=header, lineterminator="\n")
-    if new:
-        w.writeheader()
     for r in rows:
         w.writerow({k: _cell(r.get(k, "")) for k in header})
-    with path.open("a", newline="") as f:
-        f.write(buf.getvalue())
-        f.flush()
-        os.fsync(f.fileno())
+    try:
+        with signals_held():
+            fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
+            try:
+                _append(fd, head.getvalue(), buf.getvalue())
+            finally:
+                os.close(fd)
+    except OSError as exc:
+        raise cannot_write(path, exc) from None
+
+
+def _append(fd: int, head: str, body: str) -> None:
+    """Write ``body`` (after ``head`` if the file holds no whole line) at the end of ``fd``'s whole lines;
+    on failure cut the file back to them.  Unbuffered, so nothing is left to flush after a failure."""
+    keep = _whole_lines(fd, os.fstat(fd).st_size)
+    data = memoryview(((head if keep == 0 else "") + body).encode("utf-8"))
+    try:
+        os.ftruncate(fd, keep)
+        at = keep
+        while data:
+            n = os.pwrite(fd, data, at)
+            data, at = data[n:], at + n
+        os.fsync(fd)
+    except OSError:
+        os.ftruncate(fd, keep)   # the rows already there, as they were
+        os.fsync(fd)
+        raise
+
+
+def _whole_lines(fd: int, size: int) -> int:
+    """The length of the file's content up to and including its last newline."""
+    step = 1 << 16
+    end = size
+    while end > 0:
+        start = max(0, end - step)
+        chunk = os.pread(fd, end - start, start)
+        i = chunk.rfind(b"\n")
+        if i >= 0:
+            return start + i + 1
+        end = start
+    return 0
 
 
 def write_rows(path: Path, header: list[str], rows: list[dict]) -> None:
-    tmp = path.with_suffix(".csv.tmp")
-    with tmp.open("w", newline="") as f:
+    """The whole file, atomically (:mod:`suspension_sim.files`): the new rows, or the previous file."""
+    with atomic_open(path, "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=header, lineterminator="\n")
         w.writeheader()
         for r in rows:
             w.writerow({k: _cell(r.get(k, "")) for k in header})
-    os.replace(tmp, path)
 
 
 def _cell(v):
