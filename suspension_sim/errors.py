@@ -35,6 +35,14 @@ class SuspensionSimError(Exception):
         where = ": ".join(str(p) for p in (self.file, self.key) if p)
         return f"{where}: {self.message}" if where else self.message
 
+    def __reduce__(self):
+        """Pickled whole (file and key too): a campaign worker's error reaches the parent as raised."""
+        return _rebuild, (type(self), self.message, self.file, self.key)
+
+
+def _rebuild(kind, message, file, key):
+    return kind(message, file=file, key=key)
+
 
 class InfeasibleDesign(SuspensionSimError):
     """The LMI solver found no solution, or a solution that failed verification."""

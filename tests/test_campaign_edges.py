@@ -7,9 +7,11 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import subprocess
 import sys
 import textwrap
+import time
 from pathlib import Path
 
 import pytest
@@ -233,3 +235,36 @@ def test_a_results_file_that_is_not_text_is_one_line(tmp_path, capsys):
     assert code == 2
     assert capsys.readouterr().err.strip() == (f"error: {tmp_path / 'out' / 'results.csv'}: not UTF-8 text "
                                                f"(byte 0xff at offset 0)")
+
+
+# ---------------------------------------------------------------- Ctrl-C with worker processes
+
+def test_ctrl_c_on_a_pool_is_one_line_exit_130_no_worker_traceback_and_resume_is_exact(tmp_path):
+    """SIGINT to the whole process group, as a terminal's Ctrl-C sends it, once some batches are in: the
+    workers ignore it, the parent ends with one line and exit 130; the rerun finishes and its file equals
+    an uninterrupted campaign's (0 rows lost, 0 duplicated)."""
+    path = campaign(tmp_path, SWEEP.replace("duration = 0.2", "duration = 1.0"))
+    env = dict(os.environ, PYTHONPATH=str(REPO))
+    argv = [sys.executable, "-m", "suspension_sim", "campaign", str(path), "-q", "--workers", "2", "--no-plots"]
+    ref = subprocess.run(argv + ["-o", str(tmp_path / "ref")], env=env, capture_output=True, text=True)
+    assert ref.returncode == 0, ref.stderr
+    reference = (tmp_path / "ref" / "results.csv").read_bytes()
+    out = tmp_path / "out"
+    proc = subprocess.Popen(argv + ["-o", str(out)], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            text=True, start_new_session=True)
+    results = out / "results.csv"
+    for _ in range(6000):   # until the first batch is in (at most 10 min), or the campaign is over
+        if proc.poll() is not None or (results.is_file() and results.read_bytes().count(b"\n") > 1):
+            break
+        time.sleep(0.1)
+    os.killpg(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    if proc.returncode == 0:
+        pytest.skip("the campaign finished before the signal")   # not seen: the first batch is 1/6 of it
+    assert proc.returncode == 130 and err == "error: interrupted\n"
+    kept = results.read_bytes().splitlines(keepends=True)
+    assert set(kept) <= set(reference.splitlines(keepends=True)) and len(kept) < len(reference.splitlines())
+    again = subprocess.run(argv + ["-o", str(out)], env=env, capture_output=True, text=True)
+    assert again.returncode == 0, again.stderr
+    assert f"{len(kept) - 1} resumed" in again.stdout
+    assert results.read_bytes() == reference

@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import signal
 import sys
 import time
 from dataclasses import dataclass, field, replace
@@ -106,22 +107,27 @@ def execute(todo: Sequence[Job], finished: Callable[[list], None], scheduler: st
 
 
 def run_pool(todo, workers, finished, run: JobRunner = run_job) -> None:
-    import concurrent.futures as cf
+    """``todo`` on ``workers`` local processes, each job's rows to ``finished`` as it ends.
+
+    The workers ignore SIGINT: a Ctrl-C reaches the whole process group, and only this process handles it
+    (one line, exit 130, no worker tracebacks).  Leaving the pool by an exception, the interrupt's included,
+    terminates the workers, so the batches they were running are not recorded and a rerun resumes them.
+    """
     import multiprocessing
 
     ctx = multiprocessing.get_context("forkserver")
     # workers fork from a server that has imported these once (scipy.signal alone takes seconds)
     ctx.set_forkserver_preload(["suspension_sim.campaign.jobs", "suspension_sim.iso2631",
                                 "suspension_sim.scenario", "suspension_sim.metrics", "mujoco"])
-    with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-        futures = [pool.submit(run, j) for j in todo]
-        try:
-            for f in cf.as_completed(futures):
-                finished(f.result())
-        except KeyboardInterrupt:
-            for f in futures:
-                f.cancel()
-            raise
+    with ctx.Pool(workers, initializer=_worker_signals) as pool:   # leaving it terminates the workers
+        for rows in pool.imap_unordered(run, todo):
+            finished(rows)
+
+
+def _worker_signals() -> None:
+    """A pool worker: SIGINT is the parent's to handle; SIGTERM (from the parent's terminate) ends it."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
 def run_dask(todo, scheduler, finished, run: JobRunner = run_job) -> None:
