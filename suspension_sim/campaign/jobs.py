@@ -18,6 +18,7 @@ import numpy as np
 from .. import iso2631, metrics
 from ..artifact import Artifact, load_artifact
 from ..controllers import ArtifactConfig
+from ..imported import LTIConfig, LTIController, load as load_lti
 from ..metrics import Metrics
 from ..model import CompiledModel, compile_model, probes
 from ..plants import get_model
@@ -58,6 +59,8 @@ class Job:
         The variant's physics switches (their row columns).
     artifact : Artifact or None
         The controller's artifact, read once by the campaign.
+    imported : LTIController or None
+        An imported (``kind = "lti"``) controller, read once by the campaign.
     threads : int
     engine : str
         The runner's engine (:func:`~suspension_sim.runner.run_batch`).
@@ -78,12 +81,15 @@ class Job:
     artifact: Artifact | None
     threads: int = 1
     engine: str = "auto"
+    imported: LTIController | None = None
 
     def scenario(self) -> Scenario:
-        """The batch's scenario, with the artifact the job carries (no file read)."""
+        """The batch's scenario, with the artifact or imported controller the job carries (no file read)."""
         s = parse_scenario(self.data, self.campaign, self.file)
         if self.artifact is not None:
             s = _with_artifact(s, self.artifact)
+        if self.imported is not None:
+            s = replace(s, controller=LTIConfig(s.controller.path, self.imported))
         return s
 
     def build(self) -> Run:
@@ -111,6 +117,8 @@ def jobs(c: Campaign) -> list[Job]:
 def make_job(c: Campaign, ctl: ControllerEntry, v: Variant) -> Job:
     """The job of controller ``ctl`` on variant ``v`` (any variant: tests run folded passive cases too)."""
     ctl_id = {"name": ctl.name, "kind": ctl.kind, "artifact": _file_hash(ctl.path)}
+    if ctl.settings or ctl.fingerprint:   # a callable's target and module source, a skyhook's damping
+        ctl_id |= {"settings": [list(kv) for kv in ctl.settings], "fingerprint": ctl.fingerprint}
     data = scenario_data(c.base, v, ctl)
     batch = _hash({"controller": ctl_id, "scenario": {k: val for k, val in data.items() if k != "controller"},
                    "loop": data["controller"] | {"path": None}})
@@ -118,7 +126,8 @@ def make_job(c: Campaign, ctl: ControllerEntry, v: Variant) -> Job:
     return Job(batch, keys, data, c.file, c.name, ctl.name, tuple(c.points), tuple(c.parameters),
                tuple(c.road_keys), dict(v.road_swept), v.fault_label,
                {k: v.physics.get(k, True) for k in PHYSICS_SWITCHES},
-               load_artifact(ctl.path) if ctl.path else None)
+               load_artifact(ctl.path) if ctl.kind == "artifact" else None,
+               imported=load_lti(ctl.path) if ctl.kind == "lti" else None)
 
 
 def run_job(job: Job) -> list[dict]:

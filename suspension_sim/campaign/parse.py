@@ -66,9 +66,25 @@ class Variant:
 
 @dataclass(frozen=True)
 class ControllerEntry:
+    """A campaign's controller: a ``[controller]`` kind of :data:`~suspension_sim.controllers.CONTROLLER_KINDS`.
+
+    ``path``: the artifact's or imported (LTI) controller's file, absolute; ``settings``: the other
+    ``[controller]`` keys of its kind (a callable's ``target``, ``inputs``, ``unit``, ``sign``; a skyhook's
+    ``damping``); ``fingerprint``: what else identifies it in the job keys (a callable's module source hash).
+    """
+
     name: str
-    kind: str                  # passive or artifact
-    path: str | None = None    # absolute artifact path
+    kind: str                  # passive, artifact, lti, callable or skyhook
+    path: str | None = None
+    settings: tuple[tuple[str, Any], ...] = ()
+    fingerprint: str = ""
+
+    @property
+    def source(self) -> str:
+        """Where it comes from, in words (the summary names it)."""
+        if self.path:
+            return self.path
+        return ", ".join(f"{k} = {v}" for k, v in self.settings)
 
 
 @dataclass(frozen=True)
@@ -128,11 +144,16 @@ def parse_campaign(data: Mapping[str, Any], name: str = "campaign", file: str | 
     uncertainty = dict(base["model"].pop("uncertainty", {}) or {})
 
     raw_ctl = top.get("controllers", list, [])
-    if not all(isinstance(c, str) for c in raw_ctl):
-        raise top.error("controllers", "must be a list of strings (artifact or spec paths, \"passive\", \"lqr\")")
+    if not all(isinstance(c, (str, Mapping)) for c in raw_ctl):
+        raise top.error("controllers", "must be a list of paths (artifacts .json, specs .toml, imported "
+                                       "controllers .npz/.mat/.json), \"passive\", \"lqr\", or tables "
+                                       "{kind = \"lti\" | \"callable\" | \"skyhook\", ...}")
     baselines = top.get("baselines", bool, True)
     notes: list[str] = []
-    controllers = _controllers(raw_ctl, baselines, model, base_dir, file, synth_dir, notes)
+    first = compile_model(scenario.model, dict(sorted(nominal_values(model, scenario.parameters).items())),
+                          scenario.physics)
+    controllers = _controllers(raw_ctl, baselines, model, base_dir, file, synth_dir, notes,
+                               (first, scenario.loop.control_step))
     if not controllers:
         raise top.error("controllers", "empty sweep: no controller")
 
@@ -264,9 +285,8 @@ def _base(top: Table, base_dir: Path, file) -> tuple[dict, str | None]:
         raise SuspensionSimError(f"expected a string (a model name), got {data['model']['name']!r}"[:120],
                                  file=where, key="model.name")
     ctl = dict(data.get("controller") or {})
-    ctl.pop("kind", None)
-    ctl.pop("path", None)
-    ctl.pop("damping", None)
+    for k in ("kind", "path", "damping", "target", "inputs", "unit", "sign"):   # the controllers' own keys
+        ctl.pop(k, None)
     data["controller"] = ctl
     road = dict(data.get("road") or {"kind": "none"})
     if road.get("kind") == "csv" and isinstance(road.get("path"), str):
@@ -277,14 +297,25 @@ def _base(top: Table, base_dir: Path, file) -> tuple[dict, str | None]:
     return data, sfile
 
 
-def _controllers(raw, baselines, model, base_dir, file, synth_dir, notes) -> list[ControllerEntry]:
+def _controllers(raw, baselines, model, base_dir, file, synth_dir, notes, nominal) -> list[ControllerEntry]:
     entries: list[ControllerEntry] = []
     wanted = list(raw)
     if baselines:
         wanted += [b for b in ("passive", "lqr") if b not in wanted]
     lqr = REPO_CONTROLLERS / f"{model.replace('-', '_')}_lqr.json"
+
+    def add(entry: ControllerEntry) -> None:
+        if not any(e.name == entry.name for e in entries):
+            entries.append(entry)
+
     for i, c in enumerate(wanted):
         key = f"controllers[{i}]" if i < len(raw) else "baselines"
+        if isinstance(c, Mapping):
+            entry = _configured(Table(c, key, file), base_dir, file, synth_dir, model, nominal, notes)
+            if entry is not None:
+                add(entry)
+                continue
+            c = c["path"]   # kind = "artifact" or "spec": as its path
         if c == "passive":
             entries.append(ControllerEntry("passive", "passive"))
             continue
@@ -299,17 +330,89 @@ def _controllers(raw, baselines, model, base_dir, file, synth_dir, notes) -> lis
             path = (base_dir / c).resolve()
             if not path.is_file():
                 raise SuspensionSimError("file not found", file=str(path), key=key)
+        if path.suffix in (".npz", ".mat") or (path.suffix == ".json" and _is_imported(path)):
+            add(_imported(path, key, file, nominal, notes))
+            continue
         if path.suffix == ".toml":
             path = _synthesize(path, synth_dir)
         art = load_artifact(path)
         if art.plant != model:
             raise SuspensionSimError(f"artifact is for plant {art.plant!r}, the campaign's model is {model!r}",
                                      file=str(path), key=key)
-        name = art.name if art.name else path.stem
-        if any(e.name == name for e in entries):
-            continue
-        entries.append(ControllerEntry(name, "artifact", str(path)))
+        add(ControllerEntry(art.name if art.name else path.stem, "artifact", str(path)))
     return entries
+
+
+#: The [controller] kinds a campaign's controller table may name.
+TABLE_KINDS = ("artifact", "spec", "lti", "callable", "skyhook", "passive")
+
+
+def _configured(t: Table, base_dir: Path, file, synth_dir, model, nominal, notes) -> ControllerEntry | None:
+    """A controller table ``{kind = ..., ...}``, parsed by its kind's configuration class (as a scenario's
+    ``[controller]``); None for an artifact or a spec, which the caller reads from its ``path``."""
+    from ..controllers import CONTROLLER_KINDS
+
+    kind = t.get("kind", str, choices=TABLE_KINDS)
+    if kind in ("artifact", "spec"):
+        t.get("path", str)
+        t.done()
+        return None
+    if kind == "passive":
+        t.done()
+        return PASSIVE
+    config = CONTROLLER_KINDS[kind].parse(t, base_dir)
+    t.done()
+    if kind == "lti":
+        if not config.path.is_file():
+            raise SuspensionSimError("file not found", file=str(config.path), key=t.key("path"))
+        return _imported(config.path, t.prefix, file, nominal, notes)
+    controller = _checked_build(config, t.prefix, file, nominal)
+    if kind == "callable":
+        settings = (("target", config.target), ("inputs", config.inputs), ("unit", config.unit),
+                    ("sign", config.sign))
+        entry = ControllerEntry(controller.name, kind, None, settings, controller.controller.fingerprint or "")
+        notes.append(f"{entry.name}: a Python controller ({config.target}) runs on the numpy engine, one call "
+                     f"per simulation and control sample (slower than a linear law)")
+        return entry
+    return ControllerEntry(f"skyhook {config.damping:g}", kind, None, (("damping", config.damping),))
+
+
+def _is_imported(path: Path) -> bool:
+    """Whether a ``.json`` controller is an imported one (``suspension-sim import``), not an artifact."""
+    from ..config import read_text
+    import json
+    from ..imported import FORMAT
+    try:
+        return json.loads(read_text(path, "a controller (JSON)")).get("format") == FORMAT
+    except (ValueError, AttributeError):
+        return False   # load_artifact says what is wrong with it
+
+
+def _imported(path: Path, key: str, file, nominal, notes) -> ControllerEntry:
+    """An imported LTI controller (.npz, .mat or the checked .json), checked against the campaign's model."""
+    from ..imported import LTIConfig, load
+
+    controller = load(path)
+    _checked_build(LTIConfig(path, controller), key, file, nominal)
+    kind = "continuous" if controller.dt is None else f"discrete, dt = {controller.dt:g} s"
+    note = (f"{controller.name}: imported LTI controller {path.name} ({controller.n_states} state(s), {kind}, "
+            f"measures {', '.join(controller.inputs)})")
+    if note not in notes:
+        notes.append(note)
+    return ControllerEntry(controller.name, "lti", str(path))
+
+
+def _checked_build(config, key: str, file, nominal):
+    """The loop controller of ``config`` on the campaign's nominal model, its law formed once: wrong signal
+    names, shapes or sample times are an error now, not in a worker."""
+    first, control_step = nominal
+    try:
+        controller, _ = config.build(first)
+        controller.law(len(first.states), control_step)
+    except SuspensionSimError as exc:
+        sub = (exc.key or "").removeprefix("controller.")
+        raise SuspensionSimError(exc.message, file=exc.file or file, key=f"{key}.{sub}" if sub else key) from None
+    return controller
 
 
 def _synthesize(spec_path: Path, synth_dir: Path | None) -> Path:
@@ -533,8 +636,9 @@ def scenario_data(base: dict, v: Variant, c: ControllerEntry) -> dict:
     ctl["kind"] = c.kind
     if c.kind == "passive":   # the passive suspension: the thesis's springs and dampers, no force
         data["model"] = {**data["model"], "variant": "passive"}
-    if c.kind == "artifact":
+    if c.path:
         ctl["path"] = c.path
+    ctl.update({k: list(v) if isinstance(v, tuple) else v for k, v in c.settings})
     data["controller"] = ctl
     return data
 

@@ -287,7 +287,7 @@ def campaign_html(rows: list[dict], c: Campaign, pngs: dict) -> str:
     for name, png in pngs.items():
         doc.figure(png, name.replace("_", " "), name=name)
     doc.heading("Controllers")
-    doc.table(["controller", "kind", "artifact"], [[ctl.name, ctl.kind, ctl.path or "-"] for ctl in c.controllers],
+    doc.table(["controller", "kind", "source"], [[ctl.name, ctl.kind, ctl.source or "-"] for ctl in c.controllers],
               name="controllers")
     doc.heading("Scenario (the campaign's base, before its sweeps)")
     import json

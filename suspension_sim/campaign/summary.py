@@ -66,7 +66,7 @@ def summarize(rows: list[dict], c: Campaign) -> dict:
         rs = [r for r in rows if r["controller"] == ctl.name]
         stable = [r for r in rs if r["stable"] is True]
         held_rows = [r for r in stable if r["bound_held"] is True]
-        s: dict[str, Any] = {"runs": len(rs), "diverged": len(rs) - len(stable)}
+        s: dict[str, Any] = {"kind": ctl.kind, "source": ctl.source, "runs": len(rs), "diverged": len(rs) - len(stable)}
         s["where_bound_held"] = {}
         for mname in SUMMARY_METRICS:
             w = _worst(stable, mname)
@@ -132,6 +132,8 @@ def format_summary(summaries: dict, c: Campaign) -> str:
     lines = [f"campaign {c.name}: {c.model}, {len(c.controllers)} controller(s) x {len(c.variants)} case(s) "
              f"x {len(c.points)} point(s) = {c.n_simulations} simulations{folded}"]
     lines += [f"note: {n}" for n in c.notes]
+    lines.append("controllers: " + "; ".join(f"{ctl.name} ({ctl.kind}{': ' + ctl.source if ctl.source else ''})"
+                                             for ctl in c.controllers))
     w = max(10, *(len(n) for n in summaries))
     heads = [SUMMARY_UNITS[m] for m in SUMMARY_METRICS]
     lines.append(f"{'controller':<{w}} {'runs':>5} {'div':>4} " + " ".join(f"{h:>17}" for h, _, _ in heads)
