@@ -2,12 +2,20 @@
 
 ``suspension-sim run SCENARIO --live [--port P] [--speed X]`` serves Foxglove's
 WebSocket protocol through the SDK's server (``foxglove.start_server``, on a
-context of its own, loopback by default).  After the batch (which runs as
-fast as without ``--live``: nothing here touches the loop) it waits for a
-client to subscribe, then publishes the messages of the run's log, built by
-the same :func:`suspension_sim.log.record`, tick by tick at X times real
-time (simulated time against wall time), and the server's clock at
-simulated time.  Ctrl-C stops the stream and the server.
+context of its own, loopback by default) while the simulation runs: the
+runner hands each chunk of newly simulated samples (about ``CHUNK`` of
+simulated time) to :class:`RunStream` (its ``on_chunk`` hook), which turns
+them into the log's own messages (:func:`suspension_sim.log.record` on the
+run so far, for the chunk's ticks only) and publishes them at X times real
+time (simulated time against wall time), with the server's clock at
+simulated time.  Pacing the stream paces the run.  The first chunk waits for
+a client to subscribe.  After the run, the log is written and the last
+ticks (whose messages need the finished run) follow.
+
+Ctrl-C ends the stream: the server stops, the run goes on unpaced to its
+end, the log is whole, and the command exits with 130 after one line saying
+so.  A second Ctrl-C interrupts the run itself (the log then holds what was
+simulated).
 
 ``suspension-sim campaign CAMPAIGN --live`` waits for a client too, then
 publishes each finished simulation's results row as the campaign writes it
@@ -18,15 +26,17 @@ it (``/campaign/events``).  Its server runs until the process ends.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
 import json
+import signal
 import sys
 import threading
 import time
 from pathlib import Path
 
 import foxglove
-from foxglove.websocket import Capability
+from foxglove.websocket import Capability, ServerListener
 
 from .errors import SuspensionSimError
 from .log import INFO, LOG_SCHEMA, WARNING, Recording, log_message, record
@@ -34,9 +44,10 @@ from .log import INFO, LOG_SCHEMA, WARNING, Recording, log_message, record
 DEFAULT_PORT = 8765
 GRACE = 0.3   # s after the first subscription, for a client's other subscriptions to arrive
 DRAIN = 1.0   # s between the last message and stopping the server
+CHUNK = 0.05  # s of simulated time per chunk the runner hands the live view
 
 
-class _Subscriptions:
+class _Subscriptions(ServerListener):
     """A server listener that notes the first subscription."""
 
     def __init__(self) -> None:
@@ -90,12 +101,15 @@ class LiveServer:
         self._channels.append(ch)
         return ch
 
-    def wait_for_subscriber(self, timeout: float | None = None) -> bool:
-        """Block until a client subscribes to a channel (True), or ``timeout`` s pass (False)."""
+    def wait_for_subscriber(self, timeout: float | None = None, stop: threading.Event | None = None) -> bool:
+        """Block until a client subscribes to a channel (True), or ``timeout`` s pass or ``stop`` is set
+        (False)."""
         end = None if timeout is None else time.monotonic() + timeout
         while not self._listener.subscribed.wait(0.1):   # short waits: Ctrl-C gets through
-            if end is not None and time.monotonic() >= end:
+            if end is not None and time.monotonic() >= end or stop is not None and stop.is_set():
                 return False
+        if stop is not None:
+            return not stop.wait(GRACE)
         time.sleep(GRACE)
         return True
 
@@ -108,22 +122,78 @@ def advertise(rec: Recording, server: LiveServer) -> list:
     return [server.channel(t.topic, t.schema_name, t.schema) for t in rec.topics]
 
 
-def stream(rec: Recording, server: LiveServer, channels: list, speed: float = 1.0) -> int:
-    """Publish ``rec``'s messages on ``channels`` (:func:`advertise`), tick by tick at ``speed`` times
-    real time; the number of control ticks published (all of them unless Ctrl-C, which propagates)."""
-    if not speed > 0:
-        raise SuspensionSimError(f"--speed must be > 0, got {speed:g}", key="--speed")
-    start = time.monotonic()
-    sent = 0
-    for t_ns, batch in rec.batches():
-        delay = start + t_ns / 1e9 / speed - time.monotonic()
-        if delay > 0:
-            time.sleep(delay)
-        for index, time_ns, data in batch:
-            channels[index].log(data, log_time=time_ns)
-        server.broadcast_time(t_ns)
-        sent += 1
-    return sent
+class RunStream:
+    """The live view of one run: the runner's ``on_chunk`` hook, then :meth:`finish` with the log's content.
+
+    Each chunk's new ticks become the log's messages (:func:`record` with ``ticks``) and are published
+    paced at ``speed`` times real time: the hook sleeps until each tick's simulated time, so the
+    run goes at that pace.  The last tick of each chunk is held back until the next chunk: its message
+    needs the next sample.  After :meth:`stop` (Ctrl-C) the hook returns at once.
+    """
+
+    def __init__(self, scenario, run, server: LiveServer, speed: float = 1.0, say=lambda msg: None):
+        if not speed > 0:
+            raise SuspensionSimError(f"--speed must be > 0, got {speed:g}", key="--speed")
+        self.scenario, self.run, self.server, self.speed, self.say = scenario, run, server, speed, say
+        self.stopped = threading.Event()
+        self.channels: list | None = None
+        self.sent = 0          # ticks published
+        self.start = 0.0       # monotonic time of simulated t = 0
+
+    def __call__(self, trajectories) -> None:
+        if self.stopped.is_set():
+            return
+        k1 = trajectories.command.shape[1]    # ticks 0..k1 - 1 have their inputs: final
+        if k1 > self.sent:
+            self._publish(record(self.scenario, self.run, trajectories, ticks=(self.sent, k1)))
+
+    def finish(self, rec: Recording) -> None:
+        """The ticks not yet published, from the finished log's content; then let the queues drain."""
+        if self.stopped.is_set():
+            return
+        self._publish(rec)
+        if not self.stopped.is_set():
+            self.stopped.wait(DRAIN)   # the server sends from its own queues: let them empty before it stops
+
+    def stop(self) -> None:
+        self.stopped.set()
+
+    def _publish(self, rec: Recording) -> None:
+        if self.channels is None:
+            self.channels = advertise(rec, self.server)
+            if not self.server.wait_for_subscriber(stop=self.stopped):
+                return
+            duration = self.scenario.loop.duration
+            self.say(f"streaming {duration:g} s of simulated time at {self.speed:g}x real time, while it runs")
+            self.start = time.monotonic()
+        for t_ns, batch in rec.batches(self.sent):
+            delay = self.start + t_ns / 1e9 / self.speed - time.monotonic()
+            if delay > 0 and self.stopped.wait(delay):
+                return
+            for index, time_ns, data in batch:
+                self.channels[index].log(data, log_time=time_ns)
+            self.server.broadcast_time(t_ns)
+            self.sent += 1
+
+
+@contextlib.contextmanager
+def first_interrupt_calls(action):
+    """The first Ctrl-C (SIGINT) calls ``action`` instead of raising; a second one raises as usual.
+    Only in the main thread (elsewhere Python cannot set a handler): there Ctrl-C is left alone."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.getsignal(signal.SIGINT)
+
+    def handler(signum, frame):
+        signal.signal(signal.SIGINT, previous)
+        action()
+
+    signal.signal(signal.SIGINT, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 # ---------------------------------------------------------------- the command line
@@ -150,25 +220,27 @@ def _positive(text: str) -> float:
     return value
 
 
-def serve_run(args, scenario, run, trajectories, metrics) -> None:
-    """``run --live``: serve, wait for a client, stream the run; Ctrl-C ends it, quietly."""
+@contextlib.contextmanager
+def run_stream(args, scenario, run):
+    """``run --live``: the :class:`RunStream` to hand the runner (None without ``--live``), its server
+    serving until the block ends; the first Ctrl-C in the block ends the stream (one line on stderr)."""
     if not args.live:
+        yield None
         return
-    rec = record(scenario, run, trajectories, metrics)
     say = lambda msg: print(f"live: {msg}", file=sys.stderr, flush=True)
-    try:
-        with LiveServer(args.port) as server:
-            say(f"serving {server.url} (Foxglove: Open connection, Foxglove WebSocket); waiting for a client, "
-                f"Ctrl-C to stop")
-            channels = advertise(rec, server)
-            server.wait_for_subscriber()
-            duration = rec.ticks_ns[-1] / 1e9
-            say(f"streaming {duration:g} s of simulated time at {args.speed:g}x real time")
-            stream(rec, server, channels, args.speed)
-            time.sleep(DRAIN)   # the server sends from its own queues: let them empty before it stops
-            say("stream finished")
-    except KeyboardInterrupt:
-        say("stopped (Ctrl-C)")
+    with LiveServer(args.port) as server:
+        stream = RunStream(scenario, run, server, args.speed, say)
+
+        def interrupted() -> None:
+            stream.stop()
+            say("stopped (Ctrl-C); the run goes on unpaced, its log will be whole")
+
+        say(f"serving {server.url} (Foxglove: Open connection, Foxglove WebSocket); the run starts when a "
+            f"client subscribes; Ctrl-C to stop")
+        with first_interrupt_calls(interrupted):
+            yield stream
+            if stream.sent and not stream.stopped.is_set():
+                say("stream finished")
 
 
 class CampaignStream:

@@ -391,16 +391,24 @@ class Recording:
     attachments: list[tuple[str, str, bytes]]   # name, media type, data
     ticks_ns: list[int]
     _batches: object = None                     # callable(k) -> [(topic index, time ns, data)]
+    span: tuple[int, int] | None = None         # the ticks it holds messages of; None: all
 
     def batches(self, start: int = 0) -> Iterator[tuple[int, list[tuple[int, int, bytes]]]]:
         """``(tick time ns, [(topic index, log time ns, data), ...])`` per control tick from ``start``, in
         log-time order; a tick's batch holds the events up to the next tick."""
-        for k in range(start, len(self.ticks_ns)):
+        lo, hi = self.span or (0, len(self.ticks_ns))
+        for k in range(max(start, lo), hi):
             yield self.ticks_ns[k], self._batches(k)
 
 
-def record(scenario, run, trajectories: Trajectories, metrics=None) -> Recording:
-    """Every message, metadata record and attachment of the log of ``run`` (see the module docstring)."""
+def record(scenario, run, trajectories: Trajectories, metrics=None, ticks: tuple[int, int] | None = None) -> Recording:
+    """Every message, metadata record and attachment of the log of ``run`` (see the module docstring).
+
+    ``ticks = (k0, k1)``: only the messages of control ticks ``k0..k1 - 1``, and no metadata or
+    attachments (the live view, on the run so far; ``k1`` at most its last tick).  A tick's messages
+    depend only on the run up to the next tick and on what is known before the run (scenario, road),
+    so they equal the finished log's.
+    """
     from .model import probes as model_probes
     tr = trajectories
     dt = tr.control_step
@@ -412,6 +420,9 @@ def record(scenario, run, trajectories: Trajectories, metrics=None) -> Recording
     slugs = _unique([slug(lab) for lab in tr.labels])
     stride = max(1, int(np.floor(1.0 / (SCENE_RATE * dt) + 1e-9)))
     ticks_ns = [int(round(k * dt * 1e9)) for k in range(N + 1)]
+    lo, hi = ticks if ticks is not None else (0, N + 1)
+    if not 0 <= lo <= hi <= N + 1:
+        raise ValueError(f"ticks {ticks} outside the run's 0..{N}")
     p0 = probes[0]
     heave, travel_q = p0.heave_dof, list(p0.travel_qpos)
     state_names = layout.states + layout.qpos + layout.qvel + layout.act + layout.travel
@@ -423,23 +434,28 @@ def record(scenario, run, trajectories: Trajectories, metrics=None) -> Recording
     tf_schema = scene3d.schema(scene3d.FrameTransforms)
     scene_schema = scene3d.schema(scene3d.SceneUpdate)
     speed = scene3d.road_speed(run.road)
-    frame_ticks = np.arange(0, N + 1, stride)
+    frame_ticks = np.arange(-(-lo // stride) * stride, hi, stride)
+    first_frame = -(-lo // stride)
+    profile = run.heights if run.heights.shape[0] >= N + 1 else None   # the road, known before the run
 
     topics: list[Topic] = []
     sims = []
     for i, sl in enumerate(slugs):
-        travel = tr.qpos[i][:, travel_q] - tr.qpos[i][:1, travel_q]
-        states = np.hstack([tr.x[i], tr.qpos[i], tr.qvel[i], tr.act[i], travel])
-        acc = np.diff(tr.qvel[i][:, heave]) / dt
-        inputs = np.hstack([acc[:, None], tr.road, tr.command[i], tr.ctrl[i], tr.strut_force[i],
-                            tr.tyre_force[i], tr.tyre_length[i]])
-        flags = np.hstack([tr.tyre_force[i] <= 0, tr.rate_limited[i]]).astype(float)
-        t = np.arange(N + 1)[:, None] * dt
-        nan = np.full((1, inputs.shape[1] + flags.shape[1]), np.nan)   # the last tick: states only
+        w = slice(lo, hi)            # the ticks to build
+        u = slice(lo, min(hi, N))    # ... of which those with inputs
+        travel = tr.qpos[i][w, travel_q] - tr.qpos[i][:1, travel_q]
+        states = np.hstack([tr.x[i][w], tr.qpos[i][w], tr.qvel[i][w], tr.act[i][w], travel])
+        acc = np.diff(tr.qvel[i][lo:min(hi, N) + 1, heave]) / dt
+        inputs = np.hstack([acc[:, None], tr.road[u], tr.command[i][u], tr.ctrl[i][u], tr.strut_force[i][u],
+                            tr.tyre_force[i][u], tr.tyre_length[i][u]])
+        flags = np.hstack([tr.tyre_force[i][u] <= 0, tr.rate_limited[i][u]]).astype(float)
+        t = np.arange(lo, hi)[:, None] * dt
+        nan = np.full((max(0, hi - max(lo, N)), inputs.shape[1] + flags.shape[1]), np.nan)   # the last tick: states only
         rows = pack_signals(np.hstack([t, states, np.vstack([np.hstack([inputs, flags]), nan])]))
         c = run.models[i]
+        road = scene3d.road_heights(c, tr, i) if profile is None else profile
         view = scene3d.build(c, probes[i], tr, i, sl, frame_ticks, scene3d.poses(c, tr, i, frame_ticks),
-                             scene3d.road_heights(c, tr, i), speed)
+                             road, speed)
         base = len(topics)
         topics += [Topic(f"/sim/{sl}/signals", SIGNALS_MESSAGE, signals),
                    Topic(f"/sim/{sl}/tf", "foxglove.FrameTransforms", tf_schema),
@@ -458,9 +474,9 @@ def record(scenario, run, trajectories: Trajectories, metrics=None) -> Recording
 
     def batch(k: int) -> list[tuple[int, int, bytes]]:
         tk = ticks_ns[k]
-        out = [(base, tk, rows[k]) for base, rows, _, _ in sims]
+        out = [(base, tk, rows[k - lo]) for base, rows, _, _ in sims]
         if k % stride == 0:
-            j = k // stride
+            j = k // stride - first_frame
             for base, _, view, _ in sims:
                 tf, sc = view.frame(j, tk)
                 out += [(base + 1, tk, tf), (base + 2, tk, sc)]
@@ -468,6 +484,8 @@ def record(scenario, run, trajectories: Trajectories, metrics=None) -> Recording
             out += bucket.get(k, [])
         return out
 
+    if ticks is not None:
+        return Recording(topics, [], [], ticks_ns, batch, span=(lo, hi))
     metadata = [("suspension_sim", _head(scenario, tr.engine)), ("scenario", _scenario_record(scenario)), ("run", {
         "labels": json.dumps(tr.labels), "slugs": json.dumps(slugs), "control_step": repr(tr.control_step),
         "physics_step": repr(tr.physics_step), "samples": str(N),

@@ -18,6 +18,7 @@ reported; the others go on.
 """
 from __future__ import annotations
 
+import copy
 import os
 from dataclasses import dataclass, field
 
@@ -231,7 +232,8 @@ ENGINES = ("auto", "compiled", "batch")
 def run_batch(models: list[CompiledModel], heights: np.ndarray, controller: Controller,
               settings: LoopSettings, actuator: ActuatorSettings = ActuatorSettings(),
               labels: list[str] | None = None, initial_state: np.ndarray | None = None,
-              progress=None, threads: int | None = None, engine: str = "auto", road=None) -> Trajectories:
+              progress=None, threads: int | None = None, engine: str = "auto", road=None,
+              on_chunk=None, chunk: float | None = None) -> Trajectories:
     """Run ``controller`` on every model of ``models`` over the road ``heights``.
 
     Parameters
@@ -262,6 +264,13 @@ def run_batch(models: list[CompiledModel], heights: np.ndarray, controller: Cont
         (:mod:`.tyres`).
     road : Road, optional
         The scenario's road: the ring tyre lays its heightfield from it.
+    on_chunk : callable, optional
+        Called as ``on_chunk(trajectories)`` while the run goes on, after each chunk of samples, with
+        what has been simulated so far (a :class:`Trajectories` of samples ``0..k``: states up to ``k``,
+        inputs up to ``k - 1``; the same values the finished run will hold).  It runs in the loop's
+        thread: the time it takes is the run's (a live view may pace the run with it).
+    chunk : float, optional
+        Simulated seconds between ``on_chunk`` calls (and progress reports); default 5% of the run.
     """
     first = models[0]
     dt = settings.control_step
@@ -296,8 +305,11 @@ def run_batch(models: list[CompiledModel], heights: np.ndarray, controller: Cont
     alive = np.ones(sim.nsim, bool)
     fast = folds and (use_c or sim.row is not None)
     loop = _compiled_loop if use_c else _fast_loop if fast else _loop
+    every = max(1, N // 20) if chunk is None else max(1, int(round(chunk / dt)))
+    report = _Reporter(progress, on_chunk, rec, plan if fast else None, sim, first, models, heights, labels,
+                       settings, status, engine, N)
     try:
-        loop(sim, plan, rec, stage, settings, status, alive, N, nsub, progress)
+        loop(sim, plan, rec, stage, settings, status, alive, N, nsub, report, every)
     except _Interrupted as stop:   # keep what was simulated; the caller logs it and exits
         k = stop.k
         for i in range(sim.nsim):
@@ -305,12 +317,33 @@ def run_batch(models: list[CompiledModel], heights: np.ndarray, controller: Cont
                 status[i] = Status(False, k * dt, "interrupted")
         rec.truncate(k)
         if fast:
-            rec.unfold(plan, sim)
+            rec.unfold(plan, sim, report.unfolded)
         return rec.finish(sim, first, models, heights[:k + 1], labels, settings, status, engine, interrupted=True)
     if fast:
-        rec.unfold(plan, sim)
+        rec.unfold(plan, sim, report.unfolded)
     _check_warnings(sim, status, N * dt)
     return rec.finish(sim, first, models, heights, labels, settings, status, engine)
+
+
+class _Reporter:
+    """Progress and the ``on_chunk`` hook: ``at(k)`` once the states of samples ``0..k`` are recorded."""
+
+    def __init__(self, progress, on_chunk, rec, plan, sim, first, models, heights, labels, settings, status,
+                 engine, N):
+        self.progress, self.on_chunk, self.rec, self.plan, self.sim = progress, on_chunk, rec, plan, sim
+        self.finish_args = (first, models, heights, labels, settings, status, engine)
+        self.N = N
+        self.unfolded = 0   # fast loops: samples whose raw records are unfolded (only for on_chunk)
+
+    def at(self, k: int) -> None:
+        if self.progress is not None:
+            self.progress(k / self.N if self.N else 1.0)
+        if self.on_chunk is None:
+            return
+        if self.plan is not None:   # raw records: unfold the new ones first, as the end of the run would
+            self.rec.unfold(self.plan, self.sim, self.unfolded, k + 1)
+            self.unfolded = k + 1
+        self.on_chunk(self.rec.prefix(k, self.sim, *self.finish_args))
 
 
 class _Interrupted(Exception):
@@ -318,12 +351,11 @@ class _Interrupted(Exception):
         self.k = k
 
 
-def _loop(sim, plan, rec, stage, settings, status, alive, N, nsub, progress) -> None:
+def _loop(sim, plan, rec, stage, settings, status, alive, N, nsub, report, every) -> None:
     """Any law: dynamic controllers, delay, rate limits, per-simulation state maps."""
     dt = settings.control_step
     nq, nv = sim.qpos.shape[1], sim.qvel.shape[1]
     held = np.zeros((sim.nsim, len(sim.struts)))
-    every = max(1, N // 20)
     qpos, qvel, act, qpos_eq, ctrl = sim.qpos, sim.qvel, sim.act, sim.qpos_eq, sim.ctrl
     all_alive, k = True, 0
     try:
@@ -335,8 +367,8 @@ def _loop(sim, plan, rec, stage, settings, status, alive, N, nsub, progress) -> 
             if k % _CHECK_EVERY == 0 or k == N:
                 _check(sim, s, alive, status, k * dt, settings.runaway)
                 all_alive = bool(alive.all())
-            if progress is not None and (k == N or k % every == 0 and k):
-                progress(k / N if N else 1.0)
+            if k == N or k % every == 0 and k:
+                report.at(k)
             if k == N:
                 break
             u = rec.command[k]
@@ -373,7 +405,7 @@ def _advance(sim, k: int, nsub: int, dt: float, alive: np.ndarray, all_alive: bo
         sim.drive.advance(sim.batch, sim.mocap, k, nsub, dt, ids)
 
 
-def _fast_loop(sim, plan, rec, stage, settings, status, alive, N, nsub, progress) -> None:
+def _fast_loop(sim, plan, rec, stage, settings, status, alive, N, nsub, report, every) -> None:
     """A static law on a shared state map: ``ctrl = raw F[k] + c[k]``, four numpy calls a step.
 
     ``raw`` is MuJoCo's ``[qpos; qvel; act]``, one slice of each simulation's
@@ -386,7 +418,6 @@ def _fast_loop(sim, plan, rec, stage, settings, status, alive, N, nsub, progress
     step, force, length = sim.batch.step, sim.force, sim.length
     rs, rctrl, rforce, rlength = rec.s, rec.ctrl, rec.force, rec.length
     drive = sim.drive
-    every = max(1, N // 20)
     all_alive, k = True, 0
     try:
         for k in range(N + 1):
@@ -395,8 +426,8 @@ def _fast_loop(sim, plan, rec, stage, settings, status, alive, N, nsub, progress
             if k % _CHECK_EVERY == 0 or k == N:
                 _check(sim, raw - sim.s_offset, alive, status, k * dt, settings.runaway)
                 all_alive = bool(alive.all())
-            if progress is not None and (k == N or k % every == 0 and k):
-                progress(k / N if N else 1.0)
+            if k == N or k % every == 0 and k:
+                report.at(k)
             if k == N:
                 break
             c = rctrl[k]
@@ -417,26 +448,31 @@ def _fast_loop(sim, plan, rec, stage, settings, status, alive, N, nsub, progress
         raise _Interrupted(k) from None
 
 
-def _compiled_loop(sim, plan, rec, stage, settings, status, alive, N, nsub, progress) -> None:
-    """The fast loop's folded law in C (:mod:`.compiled`), in chunks of about 5% of the run.
+def _compiled_loop(sim, plan, rec, stage, settings, status, alive, N, nsub, report, every) -> None:
+    """The fast loop's folded law in C (:mod:`.compiled`), in chunks of ``every`` samples.
 
-    Between chunks Python reports progress and takes Ctrl-C.
+    Between chunks Python notes the simulations stopped, reports (progress, ``on_chunk``) and takes Ctrl-C.
     """
     dt = settings.control_step
     F, cbase = plan.fold()
     run = sim.sims.loop(N=N, nsub=nsub, dt=dt, runaway=settings.runaway, check_every=_CHECK_EVERY, F=F,
                         c=cbase, s_offset=sim.s_offset, T=np.ascontiguousarray(sim.T), rec_s=rec.s,
                         rec_ctrl=rec.ctrl, rec_force=rec.force, rec_length=rec.length)
-    every = max(1, N // 20)
     done = 0   # samples whose states (and inputs, below N) are all recorded
     interrupted = False
+
+    def note_stops(last: int) -> None:
+        for i in np.flatnonzero(alive & (run.stopped_at >= 0) & (run.stopped_at <= last)):
+            status[i] = _stopped(float(run.stopped_at[i] * dt), int(run.reason[i]), settings.runaway)
+            alive[i] = False
+
     try:
         while done <= N:
             k1 = min(done + every, N + 1)
             run.run(done, k1)
             done = k1
-            if progress is not None:
-                progress(min(done, N) / N if N else 1.0)
+            note_stops(done - 1)
+            report.at(done - 1)
     except KeyboardInterrupt:   # a chunk that finished but was not counted is dropped, with its stops
         interrupted = True
     finally:
@@ -444,9 +480,7 @@ def _compiled_loop(sim, plan, rec, stage, settings, status, alive, N, nsub, prog
     last = N if not interrupted else max(done - 1, 0)
     if done == 0:
         rec.s[0] = sim.sims.raw_states()
-    for i in np.flatnonzero((run.stopped_at >= 0) & (run.stopped_at <= last)):
-        status[i] = _stopped(float(run.stopped_at[i] * dt), int(run.reason[i]), settings.runaway)
-        alive[i] = False
+    note_stops(last)
     if interrupted:
         raise _Interrupted(last)
 
@@ -609,12 +643,23 @@ class _Recorder:
         if sim.drive is not None:
             self.tyre_force[k], self.tyre_length[k] = sim.drive.read(sim.sensors, k)
 
-    def unfold(self, plan, sim) -> None:
-        """After the fast loop: raw states back to ``s``, and the commands it never formed."""
-        self.s -= sim.s_offset
+    def unfold(self, plan, sim, k0: int = 0, k1: int | None = None) -> None:
+        """After the fast loop: raw states of samples ``[k0, k1)`` (default: to the end) back to ``s``, and
+        the commands it never formed; the same values in one go or in chunks (matmul works sample by sample)."""
+        k1 = len(self.s) if k1 is None else k1
+        self.s[k0:k1] -= sim.s_offset
         N = self.command.shape[0]
-        on = (np.arange(N) >= plan.start)[:, None, None]
-        self.command[:] = on * (self.s[:N] @ plan.HT + plan.offset[:N])
+        j1 = min(k1, N)
+        if j1 > k0:
+            on = (np.arange(k0, j1) >= plan.start)[:, None, None]
+            self.command[k0:j1] = on * (self.s[k0:j1] @ plan.HT + plan.offset[k0:j1])
+
+    def prefix(self, k: int, sim, *finish_args) -> Trajectories:
+        """The run so far, as :meth:`finish` will give it: states of samples ``0..k``, inputs ``0..k - 1``."""
+        view = copy.copy(self)
+        view.truncate(k)
+        first, models, heights, labels, settings, status, engine = finish_args
+        return view.finish(sim, first, models, heights[:k + 1], labels, settings, list(status), engine)
 
     def truncate(self, k: int) -> None:
         """Keep samples ``0..k`` of the states and ``0..k-1`` of the rest."""

@@ -265,14 +265,16 @@ class Run:
     artifact: Artifact | None
 
     def simulate(self, progress=None, threads: int | None = None, engine: str = "auto",
-                 samples: int | None = None) -> Trajectories:
+                 samples: int | None = None, on_chunk=None, chunk: float | None = None) -> Trajectories:
         """Every simulation, in one batch (:func:`~suspension_sim.runner.run_batch`); ``samples``: only the
-        first that many control samples (a replay of an interrupted run)."""
+        first that many control samples (a replay of an interrupted run); ``on_chunk``, ``chunk``: the
+        runner's per-chunk hook (a live view)."""
         s = self.scenario
         loop = s.loop if samples is None or samples == s.loop.samples else \
             replace(s.loop, duration=samples * s.loop.control_step)
         return run_batch(self.models, self.heights[:loop.samples + 1], self.controller, loop, s.actuator,
-                         labels=self.labels, progress=progress, threads=threads, engine=engine, road=self.road)
+                         labels=self.labels, progress=progress, threads=threads, engine=engine, road=self.road,
+                         on_chunk=on_chunk, chunk=chunk)
 
 
 def scenario_points(s: Scenario) -> list[tuple[str, dict[str, float]]]:

@@ -36,7 +36,8 @@ from google.protobuf import descriptor_pb2
 SCENE_RATE = 60.0          # Hz, minimum rate of the 3D topics
 BEHIND, AHEAD = 2.0, 4.0   # m of road drawn behind and ahead of each wheel
 DISPLAY_SPEED = 5.0        # m/s, the road's speed in the view where the road has none
-ARROW_LENGTH = 0.3         # m, the arrow of a strut at its force limit (or at its peak force)
+ARROW_LENGTH = 0.3         # m, the arrow of a strut at its force limit (or at twice its static load)
+DEFAULT_FORCE_SCALE = 100.0   # N at ARROW_LENGTH, for a strut with neither a limit nor a static load
 SEGMENT = 0.5              # m of road per pre-serialized line segment
 AIRBORNE = (1.0, 0.55, 0.0, 1.0)   # rgba of a wheel off the road
 
@@ -204,8 +205,12 @@ def road_speed(road) -> float:
 
 def build(compiled, probes, tr, i: int, sl: str, ticks: np.ndarray, poses: np.ndarray,
           road: np.ndarray, speed: float) -> Scene:
-    """The :class:`Scene` of simulation ``i`` (slug ``sl``): ``poses`` from :func:`poses`, ``road``
-    ``(N + 1, corners)`` the height under each wheel at each tick."""
+    """The :class:`Scene` of simulation ``i`` (slug ``sl``) at ``ticks``: ``poses`` from :func:`poses`,
+    ``road`` ``(samples + 1, corners)`` the road profile under each wheel at each tick of the whole run.
+
+    A frame depends only on the run up to its tick and on the road (known before the run), so that
+    :mod:`.live` can build frames while the run goes on, equal to the log's.
+    """
     m = compiled.model
     bodies, names = body_names(compiled)
     frames = [f"{sl}/{n}" for n in names]
@@ -252,8 +257,8 @@ def build(compiled, probes, tr, i: int, sl: str, ticks: np.ndarray, poses: np.nd
     force = tr.strut_force[i][k_in] if N else np.zeros((len(ticks), len(prims)))
     force = np.nan_to_num(force)
     limit = probes.force_limit
-    peak = float(np.abs(force).max()) if force.size else 0.0
-    scale = limit or peak or 1.0
+    static_load = float(np.abs(compiled.feedforward).max()) if len(compiled.feedforward) else 0.0
+    scale = limit or 2.0 * static_load or DEFAULT_FORCE_SCALE   # without a limit: the static load at half length
 
     segments = _road_segments(compiled, road, tr.control_step, speed, sl)
     return Scene(tf=tf, bodies=list(zip(translations, rotations)), stamps=stamps,

@@ -90,9 +90,10 @@ async def _subscribe_all(ws, topics_expected: int) -> dict[int, dict]:
     return {s["id"]: channels[s["channelId"]] for s in subs}
 
 
-async def _receive(url: str, topics_expected: int, stop_after: int | None = None, on_stop=None):
+async def _receive(url: str, topics_expected: int, stop_after: int | None = None, on_stop=None, on_first=None):
     """Subscribe to every channel and collect ``(topic, log time, payload)`` until the server closes
-    (or, with ``stop_after``, call ``on_stop`` after that many messages and keep reading until it closes)."""
+    (or, with ``stop_after``, call ``on_stop`` after that many messages and keep reading until it closes);
+    ``on_first()`` is called on the first message."""
     received, times = [], []
     async with websockets.connect(url, subprotocols=[SUBPROTOCOL], max_size=None, open_timeout=TIMEOUT) as ws:
         assert ws.subprotocol == SUBPROTOCOL
@@ -103,6 +104,8 @@ async def _receive(url: str, topics_expected: int, stop_after: int | None = None
                 if isinstance(msg, bytes) and msg[0] == 0x01:      # MessageData
                     sub, log_time = struct.unpack_from("<IQ", msg, 1)
                     received.append((subs[sub]["topic"], log_time, msg[13:]))
+                    if on_first is not None and len(received) == 1:
+                        on_first()
                     if stop_after is not None and len(received) == stop_after:
                         on_stop()
                 elif isinstance(msg, bytes) and msg[0] == 0x02:    # Time
@@ -117,13 +120,24 @@ def _logged(path: Path) -> dict[tuple[str, int], bytes]:
         return {(ch.topic, m.log_time): m.data for _, ch, m in make_reader(f).iter_messages()}
 
 
-def test_a_client_receives_the_logs_messages(tmp_path):
-    proc = Process(tmp_path, speed=1.0)
+def test_a_client_receives_the_logs_messages_while_the_run_goes_on(tmp_path):
+    proc = Process(tmp_path, speed=0.1)     # 0.2 s simulated, paced to 2 s
     url = proc.url()
     assert url.startswith("ws://127.0.0.1:")
-    subs, received, times = asyncio.run(_receive(url, topics_expected=3 * 4))
+    during = []     # at the first message: is the run still going (no log yet, the process alive, no metrics)?
+
+    def first() -> None:
+        during.append((proc.log.exists(), proc.p.poll(), [line for line in proc.stderr if "streaming" in line]))
+
+    subs, received, times = asyncio.run(_receive(url, topics_expected=3 * 4, on_first=first))
     assert proc.wait() == 0, "".join(proc.stderr)
-    assert "live: stream finished" in "".join(proc.stderr)
+    err = "".join(proc.stderr)
+    assert "live: stream finished" in err
+    # the log is written when the run ends (atomically: it exists only whole); the first message came before
+    assert during and during[0][0] is False and during[0][1] is None, during
+    assert "while it runs" in during[0][2][0]
+    out = proc.p.stdout.read()
+    assert "paced by the live view" in out and "wrote " in out
     logged = _logged(proc.log)
     # every channel is advertised with the log's schema
     with open(proc.log, "rb") as f:
@@ -147,16 +161,23 @@ def test_a_client_receives_the_logs_messages(tmp_path):
     assert np.allclose(np.diff(heave), np.diff(log.trajectories.qpos[0, ticks, 0]), atol=1e-12)
 
 
-def test_ctrl_c_ends_the_stream_cleanly(tmp_path):
+def test_ctrl_c_ends_the_stream_cleanly_and_the_log_is_whole(tmp_path):
     proc = Process(tmp_path, speed=0.02)    # 0.2 s simulated take 10 s: interrupted well before the end
     url = proc.url()
-    subs, received, _ = asyncio.run(_receive(url, topics_expected=3 * 4, stop_after=50,
-                                             on_stop=lambda: proc.p.send_signal(signal.SIGINT)))
+    log_before = []
+    subs, received, _ = asyncio.run(_receive(url, topics_expected=3 * 4, stop_after=50, on_stop=lambda: (
+        log_before.append(proc.log.exists()), proc.p.send_signal(signal.SIGINT))))
     rc = proc.wait()
     err = "".join(proc.stderr)
-    assert rc == 0 and "live: stopped (Ctrl-C)" in err and "Traceback" not in err, err
+    assert rc == 130 and "Traceback" not in err, err
+    after = proc.stderr[next(i for i, line in enumerate(proc.stderr) if "streaming" in line) + 1:]
+    assert len(after) == 1 and after[0].startswith("live: stopped (Ctrl-C)"), err   # one line, then exit 130
+    assert "error:" not in err and "stream finished" not in err
+    assert log_before == [False]            # Ctrl-C came while the run went on ...
     assert 50 <= len(received) < len(_logged(proc.log))
-    assert read_log(proc.log).trajectories.nsim == 3      # the log, written before the stream, is whole
+    tr = read_log(proc.log).trajectories    # ... which then finished: the log holds the whole run
+    assert tr.nsim == 3 and not tr.interrupted and tr.command.shape[1] == 200
+    assert all(s.ok for s in tr.status)
 
 
 def test_speed_must_be_positive(tmp_path, capsys):

@@ -7,7 +7,7 @@ import time
 from pathlib import Path
 
 from .. import live, metrics
-from ..log import write_failure, write_run
+from ..log import record, write_failure, write_recording
 from ..model import probes
 from ..runner import ENGINES
 from ..scenario import build_run, load_scenario
@@ -38,13 +38,22 @@ def run(args) -> int:
     say = (lambda *a: None) if args.quiet else (lambda msg: print(msg, file=sys.stderr, flush=True))
     say(f"scenario {scenario.name}: {scenario.model}, {scenario.loop.duration:g} s, "
         f"control {scenario.loop.control_step * 1e3:g} ms / physics {scenario.physics.timestep * 1e3:g} ms")
-    start = time.perf_counter()
-    progress = _progress() if not args.quiet and sys.stderr.isatty() else None
     output = Path(args.output) if args.output else Path("out") / f"{scenario.name}.mcap"
     r = build_run(scenario)
     check_imported(r, args.strict, say)
+    with live.run_stream(args, scenario, r) as stream:
+        code = _simulate_and_log(args, scenario, r, output, stream)
+    if stream is not None and stream.stopped.is_set():
+        return 130    # the stream's Ctrl-C: its one line is printed; the run and its log are whole
+    return code
+
+
+def _simulate_and_log(args, scenario, r, output: Path, stream) -> int:
+    start = time.perf_counter()
+    progress = _progress() if not args.quiet and sys.stderr.isatty() and stream is None else None
     try:
-        tr = r.simulate(progress=progress, engine=args.engine)
+        tr = r.simulate(progress=progress, engine=args.engine, on_chunk=stream,
+                        chunk=live.CHUNK if stream is not None else None)
     except Exception as exc:   # still leave a log saying why, then fail as before
         try:
             write_failure(output, scenario, f"{type(exc).__name__}: {exc}".splitlines()[0], r)
@@ -59,14 +68,17 @@ def run(args) -> int:
         raise KeyboardInterrupt
     table = metrics.compute(tr, [probes(m) for m in r.models])
     start = time.perf_counter()
-    write_run(output, scenario, r, tr, table)   # before printing: a reader that leaves early costs no log
+    rec = record(scenario, r, tr, table)
+    write_recording(output, rec)   # before printing: a reader that leaves early costs no log
     logging = time.perf_counter() - start
     controller = r.controller.name + (f" (bound {r.artifact.bound:.6g})" if r.artifact else "")
+    paced = " (paced by the live view)" if stream is not None and not stream.stopped.is_set() else ""
     print(f"{scenario.name}: {tr.nsim} simulation(s), controller {controller}, road {r.road.describe().get('kind', '?')}, "
-          f"{seconds:.2f} s wall ({tr.engine} engine)")
+          f"{seconds:.2f} s wall{paced} ({tr.engine} engine)")
     print(metrics.format_table(table))
-    print(f"wrote {output} (logging {logging:.2f} s)")
-    live.serve_run(args, scenario, r, tr, table)
+    print(f"wrote {output} (logging {logging:.2f} s)", flush=True)
+    if stream is not None:
+        stream.finish(rec)
     if args.json:
         out = write_text(args.json, json.dumps({"scenario": scenario.name,
                                                 "simulations": [m.to_json() for m in table]}, indent=1) + "\n")
