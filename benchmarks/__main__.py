@@ -13,7 +13,7 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 SCRIPTS = (("synthesis.py", []), ("loop.py", ["--quick"]), ("log_overhead.py", ["--repeat", "1"]),
-           ("campaign.py", []), ("tyres.py", ["--quick"]))
+           ("live_chunks.py", ["--repeat", "1"]), ("campaign.py", []), ("tyres.py", ["--quick"]))
 
 
 def main() -> int:

@@ -139,13 +139,14 @@ class RunStream:
         self.channels: list | None = None
         self.sent = 0          # ticks published
         self.start = 0.0       # monotonic time of simulated t = 0
+        self.reuse: dict = {}  # what record() builds once per run (the road line)
 
     def __call__(self, trajectories) -> None:
         if self.stopped.is_set():
             return
         k1 = trajectories.command.shape[1]    # ticks 0..k1 - 1 have their inputs: final
         if k1 > self.sent:
-            self._publish(record(self.scenario, self.run, trajectories, ticks=(self.sent, k1)))
+            self._publish(record(self.scenario, self.run, trajectories, ticks=(self.sent, k1), reuse=self.reuse))
 
     def finish(self, rec: Recording) -> None:
         """The ticks not yet published, from the finished log's content; then let the queues drain."""

@@ -60,6 +60,7 @@ from mcap.reader import make_reader
 from . import scene as scene3d
 from .errors import SuspensionSimError, native_output_captured
 from .files import AtomicPath
+from .metrics import CORNERS, corner_name
 from .runner import Status, Trajectories
 
 FORMAT = "suspension_sim.log"
@@ -347,26 +348,32 @@ def log_message(time_ns: int, level: int, message: str) -> bytes:
     return m.SerializeToString()
 
 
+def _corner(name: str) -> str:
+    """A corner's name in full where it is one (``te`` -> ``rear left (te)``), else the name itself."""
+    return corner_name(name) if name in CORNERS else name
+
+
 def _events(scenario, tr: Trajectories, i: int, probes, actuators, dt: float) -> list[tuple[int, int, str]]:
     """``(time_ns, level, message)`` of simulation ``i``, in time order."""
     ev = []
     ns = lambda t: int(round(t * 1e9))
     for f in scenario.actuator.faults:
         what = "fails" if f.efficiency == 0 else f"derated to {f.efficiency:.0%}"
-        ev.append((ns(f.time), WARNING, f"fault: actuator {f.actuator} {what}"
+        ev.append((ns(f.time), WARNING, f"fault: actuator {_corner(f.actuator)} {what}"
                    + (" (static force lost too)" if f.static else "")))
     if probes.force_limit and tr.strut_force.shape[1]:
         sat = np.abs(tr.strut_force[i]) >= probes.force_limit * (1 - 1e-9)
         for j in range(sat.shape[1]):
             for k in np.flatnonzero(sat[:, j] & ~np.r_[False, sat[:-1, j]]):
-                ev.append((ns(k * dt), WARNING, f"saturation: actuator {actuators[j]} at its force limit "
+                ev.append((ns(k * dt), WARNING, f"saturation: actuator {_corner(actuators[j])} at its force limit "
                                                 f"{probes.force_limit:g} N"))
     if tr.tyre_force.shape[1]:
         off = tr.tyre_force[i] <= 0
         for j in range(off.shape[1]):
             onsets = np.flatnonzero(off[:, j] & ~np.r_[False, off[:-1, j]])
             for k in onsets:
-                ev.append((ns(k * dt), WARNING, f"lift-off: wheel {probes.names[j] or '(single)'} leaves the road"))
+                wheel = f"wheel {_corner(probes.names[j])}" if probes.names[j] else "the wheel"
+                ev.append((ns(k * dt), WARNING, f"lift-off: {wheel} leaves the road"))
     st = tr.status[i]
     if not st.ok:
         level = INFO if st.reason == "interrupted" else ERROR
@@ -401,13 +408,15 @@ class Recording:
             yield self.ticks_ns[k], self._batches(k)
 
 
-def record(scenario, run, trajectories: Trajectories, metrics=None, ticks: tuple[int, int] | None = None) -> Recording:
+def record(scenario, run, trajectories: Trajectories, metrics=None, ticks: tuple[int, int] | None = None,
+           reuse: dict | None = None) -> Recording:
     """Every message, metadata record and attachment of the log of ``run`` (see the module docstring).
 
     ``ticks = (k0, k1)``: only the messages of control ticks ``k0..k1 - 1``, and no metadata or
     attachments (the live view, on the run so far; ``k1`` at most its last tick).  A tick's messages
     depend only on the run up to the next tick and on what is known before the run (scenario, road),
-    so they equal the finished log's.
+    so they equal the finished log's.  ``reuse``: a dict kept between such calls on one run, for the
+    parts that do not change (the road line).
     """
     from .model import probes as model_probes
     tr = trajectories
@@ -419,7 +428,8 @@ def record(scenario, run, trajectories: Trajectories, metrics=None, ticks: tuple
     acts = list(first.actuators)
     slugs = _unique([slug(lab) for lab in tr.labels])
     stride = max(1, int(np.floor(1.0 / (SCENE_RATE * dt) + 1e-9)))
-    ticks_ns = [int(round(k * dt * 1e9)) for k in range(N + 1)]
+    tick_array = np.rint(np.arange(N + 1) * dt * 1e9).astype(np.int64)   # = round(k * dt * 1e9)
+    ticks_ns = tick_array.tolist()
     lo, hi = ticks if ticks is not None else (0, N + 1)
     if not 0 <= lo <= hi <= N + 1:
         raise ValueError(f"ticks {ticks} outside the run's 0..{N}")
@@ -454,8 +464,11 @@ def record(scenario, run, trajectories: Trajectories, metrics=None, ticks: tuple
         rows = pack_signals(np.hstack([t, states, np.vstack([np.hstack([inputs, flags]), nan])]))
         c = run.models[i]
         road = scene3d.road_heights(c, tr, i) if profile is None else profile
-        view = scene3d.build(c, probes[i], tr, i, sl, frame_ticks, scene3d.poses(c, tr, i, frame_ticks),
-                             road, speed)
+        data = None if reuse is None else reuse.setdefault(("data", i), scene3d.mujoco.MjData(c.model))
+        view = scene3d.build(c, probes[i], tr, i, sl, frame_ticks, scene3d.poses(c, tr, i, frame_ticks, data),
+                             road, speed, segments=None if reuse is None else reuse.get(("segments", i)))
+        if reuse is not None:
+            reuse[("segments", i)] = view.segments
         base = len(topics)
         topics += [Topic(f"/sim/{sl}/signals", SIGNALS_MESSAGE, signals),
                    Topic(f"/sim/{sl}/tf", "foxglove.FrameTransforms", tf_schema),
@@ -466,7 +479,7 @@ def record(scenario, run, trajectories: Trajectories, metrics=None, ticks: tuple
         sims.append((base, rows, view, events))
 
     for base, _, _, events in sims:   # each event with the tick it follows (and before the next)
-        at = np.searchsorted(ticks_ns, [e[0] for e in events], side="right") - 1
+        at = np.searchsorted(tick_array, [e[0] for e in events], side="right") - 1
         bucket: dict[int, list] = {}
         for k, (t_ns, level, msg) in zip(at.tolist(), events):
             bucket.setdefault(max(k, 0), []).append((base + 3, t_ns, log_message(t_ns, level, msg)))

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import copy
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import mujoco
 import mujoco.batch
@@ -326,7 +326,11 @@ def run_batch(models: list[CompiledModel], heights: np.ndarray, controller: Cont
 
 
 class _Reporter:
-    """Progress and the ``on_chunk`` hook: ``at(k)`` once the states of samples ``0..k`` are recorded."""
+    """Progress and the ``on_chunk`` hook: ``at(k)`` once the states of samples ``0..k`` are recorded.
+
+    For the hook, each chunk's new samples are converted once (as :meth:`_Recorder.finish` does, sample by
+    sample, so to the same values) into a run-long :class:`Trajectories`, of which it gets the prefix.
+    """
 
     def __init__(self, progress, on_chunk, rec, plan, sim, first, models, heights, labels, settings, status,
                  engine, N):
@@ -334,6 +338,8 @@ class _Reporter:
         self.finish_args = (first, models, heights, labels, settings, status, engine)
         self.N = N
         self.unfolded = 0   # fast loops: samples whose raw records are unfolded (only for on_chunk)
+        self.out: Trajectories | None = None
+        self.converted = 0  # samples whose states are in self.out (their inputs too, but the last one's)
 
     def at(self, k: int) -> None:
         if self.progress is not None:
@@ -343,7 +349,35 @@ class _Reporter:
         if self.plan is not None:   # raw records: unfold the new ones first, as the end of the run would
             self.rec.unfold(self.plan, self.sim, self.unfolded, k + 1)
             self.unfolded = k + 1
-        self.on_chunk(self.rec.prefix(k, self.sim, *self.finish_args))
+        self.on_chunk(self._prefix(k))
+
+    def _prefix(self, k: int) -> Trajectories:
+        """The run so far: states of samples ``0..k``, inputs ``0..k - 1``."""
+        first, models, heights, labels, settings, status, engine = self.finish_args
+        k0 = max(self.converted - 1, 0)   # the last converted sample's inputs were not recorded yet
+        part = copy.copy(self.rec)
+        part.s = self.rec.s[k0:k + 1]
+        for name in ("command", "ctrl", "limited", "force", "length"):
+            setattr(part, name, getattr(self.rec, name)[k0:k])
+        new = part.finish(self.sim, first, models, heights[k0:k + 1], labels, settings, status, engine)
+        if self.out is None:
+            self.out = copy.copy(new)
+            for name in _STATES + _INPUTS:
+                a = getattr(new, name)
+                n = self.N + 1 if name in _STATES else self.N
+                setattr(self.out, name, np.zeros((a.shape[0], n) + a.shape[2:], a.dtype))
+        for name in _STATES + _INPUTS:
+            a = getattr(new, name)
+            getattr(self.out, name)[:, k0:k0 + a.shape[1]] = a
+        self.converted = k + 1
+        view = {name: getattr(self.out, name)[:, :k + 1] for name in _STATES}
+        view.update({name: getattr(self.out, name)[:, :k] for name in _INPUTS})
+        return replace(self.out, t=np.arange(k + 1) * settings.control_step, road=heights[:k],
+                       status=list(status), **view)
+
+
+_STATES = ("x", "qpos", "qvel", "act")
+_INPUTS = ("command", "ctrl", "strut_force", "tyre_force", "tyre_length", "rate_limited")
 
 
 class _Interrupted(Exception):
@@ -653,13 +687,6 @@ class _Recorder:
         if j1 > k0:
             on = (np.arange(k0, j1) >= plan.start)[:, None, None]
             self.command[k0:j1] = on * (self.s[k0:j1] @ plan.HT + plan.offset[k0:j1])
-
-    def prefix(self, k: int, sim, *finish_args) -> Trajectories:
-        """The run so far, as :meth:`finish` will give it: states of samples ``0..k``, inputs ``0..k - 1``."""
-        view = copy.copy(self)
-        view.truncate(k)
-        first, models, heights, labels, settings, status, engine = finish_args
-        return view.finish(sim, first, models, heights[:k + 1], labels, settings, list(status), engine)
 
     def truncate(self, k: int) -> None:
         """Keep samples ``0..k`` of the states and ``0..k-1`` of the rest."""

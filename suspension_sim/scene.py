@@ -204,7 +204,7 @@ def road_speed(road) -> float:
 
 
 def build(compiled, probes, tr, i: int, sl: str, ticks: np.ndarray, poses: np.ndarray,
-          road: np.ndarray, speed: float) -> Scene:
+          road: np.ndarray, speed: float, segments: list | None = None) -> Scene:
     """The :class:`Scene` of simulation ``i`` (slug ``sl``) at ``ticks``: ``poses`` from :func:`poses`,
     ``road`` ``(samples + 1, corners)`` the road profile under each wheel at each tick of the whole run.
 
@@ -260,7 +260,8 @@ def build(compiled, probes, tr, i: int, sl: str, ticks: np.ndarray, poses: np.nd
     static_load = float(np.abs(compiled.feedforward).max()) if len(compiled.feedforward) else 0.0
     scale = limit or 2.0 * static_load or DEFAULT_FORCE_SCALE   # without a limit: the static load at half length
 
-    segments = _road_segments(compiled, road, tr.control_step, speed, sl)
+    if segments is None:   # or those of an earlier call on the same run and road
+        segments = _road_segments(compiled, road, tr.control_step, speed, sl)
     return Scene(tf=tf, bodies=list(zip(translations, rotations)), stamps=stamps,
                  road_translation=road_translation, poses=poses.tolist(), ticks=ticks.tolist(), dt=tr.control_step,
                  speed=speed, deletion=deletion, static=static.SerializeToString(), wheels=wheels,
@@ -324,12 +325,12 @@ def _keep(h: np.ndarray, stride: int) -> np.ndarray:
     return np.r_[idx[0], idx[1:-1][bend], idx[-1]]
 
 
-def poses(compiled, tr, i: int, ticks: np.ndarray) -> np.ndarray:
+def poses(compiled, tr, i: int, ticks: np.ndarray, data: mujoco.MjData | None = None) -> np.ndarray:
     """``(len(ticks), bodies, 7)`` world position and quaternion (w, x, y, z) of each shown body,
-    the road patches at the road's height."""
+    the road patches at the road's height; ``data``: an ``MjData`` of the model to use (it is overwritten)."""
     m = compiled.model
     bodies, _ = body_names(compiled)
-    d = mujoco.MjData(m)
+    d = mujoco.MjData(m) if data is None else data
     out = np.zeros((len(ticks), len(bodies), 7))
     qpos = tr.qpos[i]
     for j, k in enumerate(ticks):

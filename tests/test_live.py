@@ -24,9 +24,11 @@ import websockets
 from foxglove_schemas_protobuf.FrameTransforms_pb2 import FrameTransforms
 from mcap.reader import make_reader
 
-from scenario_files import lift_off
+from scenario_files import artifact, lift_off, quarter_step
 from suspension_sim.cli import main
-from suspension_sim.log import read_log
+from suspension_sim.log import read_log, record
+from suspension_sim.runner import Trajectories
+from suspension_sim.scenario import build_run, load_scenario
 
 SUBPROTOCOL = "foxglove.sdk.v1"
 SCENARIO = lift_off("live view", fault_time=0.05, duration=0.2)
@@ -178,6 +180,47 @@ def test_ctrl_c_ends_the_stream_cleanly_and_the_log_is_whole(tmp_path):
     tr = read_log(proc.log).trajectories    # ... which then finished: the log holds the whole run
     assert tr.nsim == 3 and not tr.interrupted and tr.command.shape[1] == 200
     assert all(s.ok for s in tr.status)
+
+
+ARRAYS = ("x", "qpos", "qvel", "act", "command", "ctrl", "strut_force", "tyre_force", "tyre_length",
+          "rate_limited")
+
+
+@pytest.mark.parametrize("case", ["compiled", "batch", "dynamic"])
+def test_the_runners_chunks_are_the_finished_runs_prefixes_and_their_messages_the_logs(case, tmp_path):
+    """The runner's ``on_chunk`` hook, on both engines and the numpy loop of a dynamic controller: each
+    call holds the run so far, equal to the finished run; the log messages built from each chunk's new
+    ticks are the finished log's, byte for byte."""
+    if case == "dynamic":   # the Youla controller has a state: the general numpy loop
+        text = quarter_step(artifact("thesis_quarter_youla"), 0.12, "[model.uncertainty]\nM_s = 0.2\n")
+        engine = "auto"
+    else:
+        text, engine = SCENARIO, case
+    (tmp_path / "s.toml").write_text(text)
+    s = load_scenario(tmp_path / "s.toml")
+    r = build_run(s)
+    chunks: list[Trajectories] = []
+    tr = r.simulate(engine=engine, on_chunk=chunks.append, chunk=0.02)
+    assert tr.engine == ("batch" if case == "dynamic" else case)
+    N = tr.command.shape[1]
+    assert len(chunks) >= 5 and chunks[-1].command.shape[1] == N
+    sizes = [c.command.shape[1] for c in chunks]
+    assert sizes == sorted(sizes) and sizes[0] < N
+    for c in chunks:
+        k = c.command.shape[1]
+        assert c.qpos.shape[1] == k + 1 and c.t[-1] == pytest.approx(k * tr.control_step)
+        for name in ARRAYS:
+            n = getattr(c, name).shape[1]
+            assert np.array_equal(getattr(c, name), getattr(tr, name)[:, :n], equal_nan=True), name
+    full = dict(record(s, r, tr).batches())
+    sent, reuse, streamed = 0, {}, {}
+    for c in chunks:
+        k1 = c.command.shape[1]
+        streamed.update(record(s, r, c, ticks=(sent, k1), reuse=reuse).batches())
+        sent = k1
+    assert sorted(streamed) == sorted(full)[:-1]       # every tick but the last, whose messages need the end
+    assert all(streamed[t] == full[t] for t in streamed)
+    assert any(len(b) > 1 for b in streamed.values())  # frames of the 3D view among them, not only signals
 
 
 def test_speed_must_be_positive(tmp_path, capsys):

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import re
 import shutil
 from pathlib import Path
 
@@ -19,13 +20,13 @@ from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 from mcap.reader import make_reader
 
 from scenario_files import lift_off
-from suspension_sim import metrics, scene
+from suspension_sim import metrics, resources, scene
 from suspension_sim.cli import main
 from suspension_sim.errors import SuspensionSimError
 from suspension_sim.log import FORMAT_VERSION, LogWriter, read_log, slug, write_run
 from suspension_sim.model import probes
 from suspension_sim.runner import Status
-from suspension_sim.scenario import load_scenario, run
+from suspension_sim.scenario import build_run, load_scenario, run
 
 REPO = Path(__file__).resolve().parents[1]
 QUARTER_LQR = REPO / "controllers" / "thesis_quarter_lqr.json"
@@ -292,3 +293,22 @@ def test_the_shipped_layout_shows_this_logs_topics(case):
     assert panels["3D!car"]["followTf"] in {t.child_frame_id for t in tf.transforms}
     assert panels["RosOut!events"]["topicToRender"] in log.topics
     assert "Plot!force" in json.dumps(layout["layout"])
+
+
+def test_events_name_corners_in_full(tmp_path):
+    """Full car, actuator td failed, a bump high enough to lift the left wheels: every event names its corner
+    as "rear right (td)", never by its initials alone."""
+    text = (resources.folder("scenarios") / "full_bump_td_failed.toml").read_text()
+    text = text.replace("amplitude = 0.05", "amplitude = 0.15").replace("duration = 3.0", "duration = 0.4")
+    text = text.replace('path = "../controllers/', f'path = "{resources.folder("controllers")}/')
+    (tmp_path / "s.toml").write_text(text)
+    s = load_scenario(tmp_path / "s.toml")
+    r = build_run(s)
+    tr = r.simulate()
+    out = write_run(tmp_path / "full.mcap", s, r, tr)
+    events = [e[2] for e in read_log(out, signals=False).events["nominal"]]
+    assert "fault: actuator rear right (td) fails" in events
+    lifted = [e for e in events if e.startswith("lift-off:")]
+    assert lifted and all(re.fullmatch(r"lift-off: wheel (front|rear) (left|right) \((de|dd|te|td)\) leaves the road", e)
+                          for e in lifted), lifted
+    assert not [e for e in events if re.search(r"(actuator|wheel) (de|dd|te|td)\b", e)]

@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from ..metrics import CORNERS, corner_name
 from .parse import Campaign
 
 SUMMARY_METRICS = ("peak_body_acceleration", "rms_body_acceleration", "iso_wk_rms", "peak_travel",
@@ -41,7 +42,8 @@ def case_name(r: dict) -> str:
         e = number(r["fault_efficiency"])
         t = number(r["fault_time"])
         at = "" if not t else f" from {t:g} s"
-        parts.append(f"actuator {r['fault_actuator']} {'failed' if e == 0 else f'at {e:.0%}'}{at}")
+        who = corner_name(r["fault_actuator"]) if r["fault_actuator"] in CORNERS else r["fault_actuator"]
+        parts.append(f"actuator {who} {'failed' if e == 0 else f'at {e:.0%}'}{at}")
     parts += [f"road {k[5:]} = {r[k]}" for k in r if k.startswith("road_") and r[k] not in ("", None)]
     parts += [f"{k} off" for k in ("unilateral_tyre", "travel_limits") if r.get(k) is False]
     return ", ".join(parts)

@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Callable, Sequence
 
 from .. import metrics
+from ..metrics import CORNERS, corner_name
 from ..errors import SuspensionSimError
 from ..log import read_log, slug, write_run
 from ..model import probes
@@ -130,7 +131,8 @@ def point_scenario(c: Campaign, j: Job, i: int, why: str = "") -> dict:
     data = copy.deepcopy(dict(j.data))
     data["model"] = {**data["model"], "parameters": dict(p.values)}
     fl = j.fault
-    fault = f"fault {fl.actuator} at {fl.efficiency:g} from {fl.time:g} s" if fl else "no fault case"
+    who = corner_name(fl.actuator) if fl and fl.actuator in CORNERS else fl.actuator if fl else ""
+    fault = f"fault: actuator {who} at {fl.efficiency:g} from {fl.time:g} s" if fl else "no fault case"
     road = ", ".join(f"{k}={v}" for k, v in j.road_swept.items()) or "the base road"
     data["description"] = (f"campaign {c.name}: {why + ': ' if why else ''}controller {j.controller}, "
                            f"point {p.label}, {road}, {fault}, physics {j.physics}; results.csv job "
