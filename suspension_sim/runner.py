@@ -357,7 +357,7 @@ class _Reporter:
         k0 = max(self.converted - 1, 0)   # the last converted sample's inputs were not recorded yet
         part = copy.copy(self.rec)
         part.s = self.rec.s[k0:k + 1]
-        for name in ("command", "ctrl", "limited", "force", "length"):
+        for name in _Recorder.INPUTS:
             setattr(part, name, getattr(self.rec, name)[k0:k])
         new = part.finish(self.sim, first, models, heights[k0:k + 1], labels, settings, status, engine)
         if self.out is None:
@@ -658,6 +658,8 @@ def _stopped(t: float, reason: int, runaway: float) -> Status:
 class _Recorder:
     """Preallocated ``(samples, nsim, ...)`` records, transposed at the end."""
 
+    INPUTS = ("command", "ctrl", "limited", "force", "length", "tyre_force", "tyre_length")   # N samples
+
     def __init__(self, sim: _Batch, N: int):
         n, nu = sim.nsim, len(sim.struts)
         self.s = np.zeros((N + 1, n, sim.T.shape[2]))
@@ -691,7 +693,7 @@ class _Recorder:
     def truncate(self, k: int) -> None:
         """Keep samples ``0..k`` of the states and ``0..k-1`` of the rest."""
         self.s = self.s[:k + 1]
-        for name in ("command", "ctrl", "limited", "force", "length", "tyre_force", "tyre_length"):
+        for name in self.INPUTS:
             setattr(self, name, getattr(self, name)[:k])
 
     def finish(self, sim, first, models, heights, labels, settings, status, engine: str,
