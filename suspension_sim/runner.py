@@ -341,9 +341,10 @@ class _Reporter:
         self.out: Trajectories | None = None
         self.converted = 0  # samples whose states are in self.out (their inputs too, but the last one's)
 
-    def at(self, k: int) -> None:
+    def at(self, k: int, fraction: float | None = None) -> None:
+        """``fraction``: the progress to report, if not ``k / N``."""
         if self.progress is not None:
-            self.progress(k / self.N if self.N else 1.0)
+            self.progress(fraction if fraction is not None else k / self.N if self.N else 1.0)
         if self.on_chunk is None:
             return
         if self.plan is not None:   # raw records: unfold the new ones first, as the end of the run would
@@ -506,7 +507,7 @@ def _compiled_loop(sim, plan, rec, stage, settings, status, alive, N, nsub, repo
             run.run(done, k1)
             done = k1
             note_stops(done - 1)
-            report.at(done - 1)
+            report.at(done - 1, min(done, N) / N if N else 1.0)   # progress counts the chunk's inputs too
     except KeyboardInterrupt:   # a chunk that finished but was not counted is dropped, with its stops
         interrupted = True
     finally:

@@ -48,7 +48,7 @@ def derating(tmp_path_factory):
     path = d / "derating.toml"
     path.write_text(DERATING)
     c = cp.load_campaign(path)
-    out = cp.run_campaign(c, d / "out", workers=1)
+    out = cp.run_campaign(c, d / "out", workers=1, html=True)
     return c, out, d / "out"
 
 
@@ -118,3 +118,28 @@ def test_campaign_html_renders(derating):
     assert all(complete and w > 0 for _, complete, w, _ in got["images"])
     assert {name for name, _, _ in got["tables"]} == {"worst", "bound", "controllers"}
     assert not re.search(r'(src|href)="(?!data:)', html.read_text())
+
+
+def test_campaign_html_only_when_asked(tmp_path, capsys):
+    """``campaign --html`` writes plots/report.html (self-contained: every figure inline as data); without
+    it the plots come alone; ``--html --no-plots`` is a one-line error."""
+    from campaign_files import quarter_campaign
+    from suspension_sim.cli import main
+    path = tmp_path / "c.toml"
+    path.write_text(quarter_campaign([str(REPO / "controllers" / "thesis_quarter_h2gc_20.json")], 0.05,
+                                     "uncertainty = {M_s = 0.2}"))
+    base = ["campaign", str(path), "-q", "--workers", "1"]
+    assert main(base + ["-o", str(tmp_path / "plain")]) == 0
+    assert (tmp_path / "plain" / "plots").is_dir() and not (tmp_path / "plain" / "plots" / "report.html").exists()
+    assert main(base + ["-o", str(tmp_path / "html"), "--html"]) == 0
+    assert "report.html" in capsys.readouterr().out
+    html = (tmp_path / "html" / "plots" / "report.html").read_text()
+    pngs = sorted((tmp_path / "html" / "plots").glob("*.png"))
+    assert pngs and html.count('src="data:image/png;base64,') == len(pngs)
+    assert not re.search(r'(src|href)="(?!data:)', html)
+    for name in ("worst", "bound", "controllers"):
+        assert f'data-name="{name}"' in html
+    capsys.readouterr()
+    assert main(base + ["-o", str(tmp_path / "bad"), "--html", "--no-plots"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error:") and "--html" in err[0] and "--no-plots" in err[0]

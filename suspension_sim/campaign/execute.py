@@ -44,14 +44,15 @@ class Outcome:
 def run_campaign(c: Campaign, out_dir: str | Path, scheduler: str | None = None, workers: int | None = None,
                  progress: Callable[[int, int, float], None] | None = None, plots: bool = True,
                  say: Callable[[str], None] = lambda msg: None, worst: int | None = None,
-                 engine: str = "auto", run: JobRunner = run_job) -> Outcome:
+                 engine: str = "auto", run: JobRunner = run_job, html: bool = False) -> Outcome:
     """Run every batch of ``c`` not yet in ``out_dir/results.csv``; write results, summaries and plots.
 
     ``worst`` (default the campaign's ``worst_logs``): log each controller's that many worst runs
     into ``out_dir/worst/`` (:func:`~.worst.write_worst_logs`).  ``engine``: the runner's
     (:func:`~suspension_sim.runner.run_batch`); it does not enter the job keys, since both engines give
     the same rows up to rounding.  ``run``: what runs one job (its rows); :func:`~.jobs.run_job` unless a
-    caller wraps it (e.g. to count what ran).
+    caller wraps it (e.g. to count what ran).  ``html``: also ``plots/report.html``, one self-contained
+    file (with ``plots``).
     """
     n_worst = c.worst_logs if worst is None else worst
     check_worst(c, n_worst, key="worst_logs" if worst is None else "--worst")
@@ -86,7 +87,7 @@ def run_campaign(c: Campaign, out_dir: str | Path, scheduler: str | None = None,
     write_text(out / "summary.json", json.dumps(summaries, indent=1, default=_json) + "\n")
     write_text(out / "summary.txt", format_summary(summaries, c) + "\n")
     if plots:
-        make_plots(rows, c, out / "plots")
+        make_plots(rows, c, out / "plots", html=html)
     logs = write_worst_logs(c, all_jobs, rows, out / "worst", n_worst, say) if n_worst else []
     return Outcome(out, rows, ran, skipped, summaries, seconds, logs)
 

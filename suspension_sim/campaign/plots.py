@@ -110,8 +110,9 @@ def _grid(plt, n: int, title: str):
     return fig, [axes[k // cols][k % cols] for k in range(n)]
 
 
-def make_plots(rows: list[dict], c: Campaign, directory: Path) -> list[Path]:
-    """Write the plots and ``report.html`` into ``directory``; return the files written."""
+def make_plots(rows: list[dict], c: Campaign, directory: Path, html: bool = False) -> list[Path]:
+    """Write the plots (and with ``html``, ``report.html``: them inline, the tables) into ``directory``;
+    return the files written."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -123,7 +124,8 @@ def make_plots(rows: list[dict], c: Campaign, directory: Path) -> list[Path]:
         pngs[name] = png_bytes(fig, dpi=90)
         written.append(write_file(directory / f"{name}.png", pngs[name]))
         plt.close(fig)
-    written.append(write_file(directory / "report.html", campaign_html(rows, c, pngs)))
+    if html:
+        written.append(write_file(directory / "report.html", campaign_html(rows, c, pngs)))
     return written
 
 

@@ -1,4 +1,4 @@
-"""``suspension-sim campaign CAMPAIGN.toml [-o DIR] [--scheduler URL] [--workers N] [--worst N] [--engine E]``: a robustness
+"""``suspension-sim campaign CAMPAIGN.toml [-o DIR] [--scheduler URL] [--workers N] [--worst N] [--engine E] [--html]``: a robustness
 campaign, and MCAP logs of each controller's worst runs."""
 from __future__ import annotations
 
@@ -27,6 +27,8 @@ def register(sub) -> None:
                    help="who steps the simulations: the C loop for folded static laws, numpy on "
                         "mujoco.batch.Batch, or auto (compiled where it applies); default auto")
     p.add_argument("--no-plots", action="store_true", help="skip the plots")
+    p.add_argument("--html", action="store_true",
+                   help="also write plots/report.html: the figures inline, the summary tables, one file to send")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
     live.add_arguments(p, "finished simulations' results")
     p.set_defaults(run=run)
@@ -37,6 +39,8 @@ def run(args) -> int:
 
     if args.workers is not None and args.workers < 1:
         raise SuspensionSimError(f"--workers must be >= 1, got {args.workers}")
+    if args.html and args.no_plots:
+        raise SuspensionSimError("--html needs the plots: drop --no-plots", key="--html")
     path = resolve(args.campaign, ("campaigns",))[0]
     out = Path(args.output or Path("out") / Path(path).stem)
     campaign = load_campaign(path, synth_dir=out / "controllers")
@@ -49,10 +53,11 @@ def run(args) -> int:
     progress = live.campaign_progress(args, out / "results.csv", None if args.quiet else progress_bar())
     outcome = run_campaign(campaign, out, scheduler=args.scheduler, workers=args.workers,
                            progress=progress, plots=not args.no_plots, say=say,
-                           worst=args.worst, engine=args.engine)
+                           worst=args.worst, engine=args.engine, html=args.html)
     print(format_summary(outcome.summaries, campaign))
     print(f"{outcome.ran} simulation(s) run, {outcome.skipped} resumed, {outcome.seconds:.1f} s; "
-          f"wrote {out / 'results.csv'}, {out / 'summary.txt'}" + ("" if args.no_plots else f", {out / 'plots'}/"))
+          f"wrote {out / 'results.csv'}, {out / 'summary.txt'}" + ("" if args.no_plots else f", {out / 'plots'}/")
+          + (f", {out / 'plots' / 'report.html'}" if args.html else ""))
     return _report_worst(outcome.worst, out / "worst")
 
 
