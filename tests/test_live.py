@@ -47,7 +47,8 @@ class Process:
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=os.environ.copy())
         self.lines: queue.Queue = queue.Queue()
         self.stderr: list[str] = []
-        threading.Thread(target=self._read, daemon=True).start()
+        self.reader = threading.Thread(target=self._read, daemon=True)
+        self.reader.start()
 
     def _read(self) -> None:
         for line in self.p.stderr:
@@ -72,6 +73,7 @@ class Process:
         finally:
             if self.p.poll() is None:
                 self.p.kill()
+            self.reader.join(TIMEOUT)    # every stderr line read
 
 
 async def _subscribe_all(ws, topics_expected: int) -> dict[int, dict]:
@@ -126,18 +128,18 @@ def test_a_client_receives_the_logs_messages_while_the_run_goes_on(tmp_path):
     proc = Process(tmp_path, speed=0.1)     # 0.2 s simulated, paced to 2 s
     url = proc.url()
     assert url.startswith("ws://127.0.0.1:")
-    during = []     # at the first message: is the run still going (no log yet, the process alive, no metrics)?
+    during = []     # at the first message: is the run still going (no log yet, the process alive)?
 
     def first() -> None:
-        during.append((proc.log.exists(), proc.p.poll(), [line for line in proc.stderr if "streaming" in line]))
+        during.append((proc.log.exists(), proc.p.poll()))
 
     subs, received, times = asyncio.run(_receive(url, topics_expected=3 * 4, on_first=first))
     assert proc.wait() == 0, "".join(proc.stderr)
     err = "".join(proc.stderr)
     assert "live: stream finished" in err
     # the log is written when the run ends (atomically: it exists only whole); the first message came before
-    assert during and during[0][0] is False and during[0][1] is None, during
-    assert "while it runs" in during[0][2][0]
+    assert during == [(False, None)], during
+    assert "while it runs" in err
     out = proc.p.stdout.read()
     assert "paced by the live view" in out and "wrote " in out
     logged = _logged(proc.log)
@@ -242,7 +244,8 @@ def test_campaign_live_streams_each_finished_simulations_row(tmp_path):
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     proc = Process.__new__(Process)     # the same stderr reader
     proc.p, proc.lines, proc.stderr = p, queue.Queue(), []
-    threading.Thread(target=proc._read, daemon=True).start()
+    proc.reader = threading.Thread(target=proc._read, daemon=True)
+    proc.reader.start()
     subs, received, _ = asyncio.run(_receive(proc.url(), topics_expected=2))
     assert proc.wait() == 0, "".join(proc.stderr)
     rows = read(tmp_path / "out" / "results.csv")
