@@ -6,6 +6,7 @@
  *     raw  = [qpos; qvel; act]                       (recorded)
  *     check raw every check_every samples            (non-finite, runaway, reset)
  *     ctrl = raw F[k] + c[k, i]                      (recorded, written to MjData)
+ *     check ctrl                                     (non-finite, past command_limit)
  *     nsub x mj_step                                 (unless the simulation stopped)
  *     actuator_force, actuator_length                (recorded)
  *
@@ -46,7 +47,7 @@ typedef struct {
   int nsub;              /* physics steps per control step */
   int nsim, nq, nv, na, nctrl, nact, nx;
   int check_every;
-  double dt, runaway;
+  double dt, runaway, command_limit;
   const double* F;       /* (N, ns, nctrl), ns = nq + nv + na */
   const double* c;       /* (N, nsim, nctrl) */
   const double* s_offset; /* (ns): raw = s + s_offset */
@@ -56,7 +57,8 @@ typedef struct {
   double* rec_force;     /* (N, nsim, nact) */
   double* rec_length;    /* (N, nsim, nact) */
   int* stopped_at;       /* (nsim) sample of the stop, -1 while running */
-  int* reason;           /* (nsim) 1 non-finite, 2 runaway, 3 reset by MuJoCo */
+  int* reason;           /* (nsim) 1 non-finite, 2 runaway, 3 reset by MuJoCo, 4 non-finite ctrl,
+                            5 ctrl past command_limit */
 } cl_loop;
 
 /* runner._check for one simulation: 0 if it may go on */
@@ -77,6 +79,16 @@ static int cl_check(const cl_loop* L, const cl_sim* S, int i, const double* raw,
   L->get_state(S->m, S->d, &t, L->time_sig);
   if (fabs(t - k * L->dt) > 0.5 * L->dt / L->nsub) return 3;
   return 0;
+}
+
+/* runner._check_ctrl for one simulation: 0 if its ctrl may be applied */
+static int cl_check_ctrl(const cl_loop* L, const double* ctrl) {
+  int huge = 0;
+  for (int l = 0; l < L->nctrl; l++) {
+    if (!isfinite(ctrl[l])) return 4;
+    if (!(fabs(ctrl[l]) <= L->command_limit)) huge = 1;
+  }
+  return huge ? 5 : 0;
 }
 
 /* Run simulations [i0, i1) over control samples [k0, k1), k1 <= N + 1. */
@@ -105,6 +117,13 @@ int cl_run(const cl_loop* L, const cl_sim* sims, int i0, int i1, int k0, int k1)
         double acc = 0.0;
         for (int j = 0; j < ns; j++) acc += raw[j] * Fk[(size_t)j * nc + l];
         ctrl[l] = acc + ck[l];
+      }
+      if (L->stopped_at[i] < 0) {
+        int why = cl_check_ctrl(L, ctrl);
+        if (why) {
+          L->stopped_at[i] = k;
+          L->reason[i] = why;
+        }
       }
       if (L->stopped_at[i] < 0) {
         memcpy(S->ctrl, ctrl, sizeof(double) * nc);

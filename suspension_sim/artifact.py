@@ -99,7 +99,7 @@ def from_json(data: Any, file: str | None = None) -> Artifact:
     try:
         body["verification"] = Verification.from_json(body["verification"])
     except (KeyError, TypeError, ValueError, AttributeError) as exc:
-        raise SuspensionSimError(f"malformed verification record ({type(exc).__name__}: {exc})"[:200],
+        raise SuspensionSimError(f"malformed verification record ({exc})"[:200],
                                  file=file, key="verification") from None
     return Artifact(**body)
 

@@ -41,6 +41,7 @@ class _Loop(ctypes.Structure):
                 ("nsim", ctypes.c_int), ("nq", ctypes.c_int), ("nv", ctypes.c_int), ("na", ctypes.c_int),
                 ("nctrl", ctypes.c_int), ("nact", ctypes.c_int), ("nx", ctypes.c_int),
                 ("check_every", ctypes.c_int), ("dt", ctypes.c_double), ("runaway", ctypes.c_double),
+                ("command_limit", ctypes.c_double),
                 ("F", _D), ("c", _D), ("s_offset", _D), ("T", _D), ("rec_s", _D), ("rec_ctrl", _D),
                 ("rec_force", _D), ("rec_length", _D), ("stopped_at", _I), ("reason", _I)]
 
@@ -167,11 +168,12 @@ class CompiledSims:
         """``(nsim, mjNWARNING)`` warning counters."""
         return np.array([[w.number for w in d.warning] for d in self.datas])
 
-    def loop(self, *, N, nsub, dt, runaway, check_every, F, c, s_offset, T, rec_s, rec_ctrl, rec_force,
-             rec_length) -> "_Run":
+    def loop(self, *, N, nsub, dt, runaway, command_limit, check_every, F, c, s_offset, T, rec_s, rec_ctrl,
+             rec_force, rec_length) -> "_Run":
         """Bind the arrays of one run; :meth:`_Run.run` then steps samples ``[k0, k1)``."""
         m = self.models[0]
-        return _Run(self, N=N, nsub=nsub, dt=dt, runaway=runaway, check_every=check_every,
+        return _Run(self, N=N, nsub=nsub, dt=dt, runaway=runaway, command_limit=command_limit,
+                    check_every=check_every,
                     nq=m.nq, nv=m.nv, na=m.na, nctrl=m.nu, nx=T.shape[1],
                     arrays=dict(F=F, c=c, s_offset=s_offset, T=T, rec_s=rec_s, rec_ctrl=rec_ctrl,
                                 rec_force=rec_force, rec_length=rec_length))
@@ -202,8 +204,8 @@ def _wait_all(jobs) -> None:
 
 
 class _Run:
-    def __init__(self, sims: CompiledSims, *, N, nsub, dt, runaway, check_every, nq, nv, na, nctrl, nx,
-                 arrays):
+    def __init__(self, sims: CompiledSims, *, N, nsub, dt, runaway, command_limit, check_every, nq, nv, na,
+                 nctrl, nx, arrays):
         n = len(sims.models)
         self.sims = sims
         for name, a in arrays.items():
@@ -214,7 +216,8 @@ class _Run:
         self.reason = np.zeros(n, np.intc)
         L = _Loop(step=_MUJOCO.mj_step, get_state=_MUJOCO.mj_getState,
                   time_sig=int(mujoco.mjtState.mjSTATE_TIME), N=N, nsub=nsub, nsim=n, nq=nq, nv=nv,
-                  na=na, nctrl=nctrl, nact=nctrl, nx=nx, check_every=check_every, dt=dt, runaway=runaway)
+                  na=na, nctrl=nctrl, nact=nctrl, nx=nx, check_every=check_every, dt=dt, runaway=runaway,
+                  command_limit=command_limit)
         for name, a in arrays.items():
             setattr(L, name, _ptr(a))
         L.stopped_at, L.reason = _ptr(self.stopped_at, _I), _ptr(self.reason, _I)

@@ -264,10 +264,7 @@ class SkyhookConfig:
 
     @classmethod
     def parse(cls, t: "Table", base_dir: Path) -> "SkyhookConfig":
-        damping = t.get("damping", float)
-        if not damping > 0:
-            raise t.error("damping", f"must be > 0, got {damping!r}")
-        return cls(damping)
+        return cls(t.positive("damping"))
 
     def build(self, first: "CompiledModel") -> tuple[Controller, Artifact | None]:
         return Skyhook(self.damping, skyhook_map(first)), None

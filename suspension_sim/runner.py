@@ -12,9 +12,10 @@ reaches each sample's height exactly).  Signals are recorded at the control
 rate; forces are those MuJoCo applied in the last physics step of each
 interval.
 
-A simulation whose state becomes non-finite or exceeds ``runaway``, or
-that MuJoCo reset after a warning (its clock went back), is stopped and
-reported; the others go on.
+A simulation whose state becomes non-finite or exceeds ``runaway``, whose
+command (any ctrl value) becomes non-finite or exceeds ``command_limit``, or
+that MuJoCo reset after a warning (its clock went back), is stopped at the
+first such control sample, on either engine, and reported; the others go on.
 """
 from __future__ import annotations
 
@@ -54,6 +55,10 @@ class LoopSettings:
         Seed of the noise.
     runaway : float
         A simulation with ``|x_i| > runaway`` (m, m/s, rad) is stopped.
+    command_limit : float
+        A simulation whose ctrl (strut commands in N, road inputs) is non-finite or past
+        ``command_limit`` in magnitude is stopped before it is applied: 1e8 N is 10^4 times any
+        shipped model's static force, and MuJoCo itself zeroes a ctrl past 1e10.
     """
 
     duration: float
@@ -63,6 +68,7 @@ class LoopSettings:
     noise: float | tuple[float, ...] = 0.0
     seed: int = 0
     runaway: float = 100.0
+    command_limit: float = 1e8
 
     @property
     def samples(self) -> int:
@@ -136,7 +142,46 @@ def road_controls(compiled: CompiledModel, heights: np.ndarray, dt: float) -> np
     return heights[:-1]
 
 
-_CHECK_EVERY = 10   # control samples between divergence checks
+_CHECK_EVERY = 1   # control samples between divergence checks: every one (the first bad sample stops)
+
+
+class _Gate:
+    """Cheap per-sample tests for the numpy loops: when one fails, the full checks find who and why.
+
+    ``||s||_2 <= bound`` implies ``|x_i| <= runaway`` (``bound = runaway / max ||T||_inf``); the ctrl's
+    2-norm bounds its largest entry; the clocks' sum is each alive clock at ``t`` plus the stopped ones
+    (a reset clock restarts at 0, at least one physics step behind).  NaN fails every test.
+    """
+
+    def __init__(self, sim, settings):
+        norm = float(np.abs(sim.T).sum(axis=2).max(initial=0.0))
+        bound = settings.runaway / norm if norm > 0 else np.inf
+        self.state2 = min(bound * bound, 1e300)
+        self.ctrl2 = min(settings.command_limit ** 2, 1e300)
+        self.slack = 0.5 * sim.physics_step
+        self.time = sim.time.reshape(-1)
+        self.alive, self.frozen = sim.nsim, 0.0
+        self.rows = None   # the alive simulations, once some have stopped
+
+    def update(self, alive) -> None:
+        """After a full check: the stopped simulations are left out, and their clocks no longer move."""
+        self.alive = int(alive.sum())
+        self.frozen = float(self.time[~alive].sum())
+        self.rows = None if alive.all() else np.flatnonzero(alive)
+
+    def _flat(self, a: np.ndarray) -> np.ndarray:
+        return a.reshape(-1) if self.rows is None else a[self.rows].reshape(-1)
+
+    def states(self, s: np.ndarray, t: float) -> bool:
+        """``s`` (nsim, ns) at time ``t``: certainly within the runaway bound, and no clock reset."""
+        f = self._flat(s)
+        return bool(np.dot(f, f) <= self.state2) and \
+            abs(self.time.sum() - self.alive * t - self.frozen) <= self.slack
+
+    def ctrl(self, c: np.ndarray) -> bool:
+        """``c`` (nsim, nctrl): certainly finite and within the command limit."""
+        f = self._flat(c)
+        return bool(np.dot(f, f) <= self.ctrl2)
 
 
 def _state_slice(qpos: np.ndarray, n: int) -> np.ndarray | None:
@@ -393,15 +438,17 @@ def _loop(sim, plan, rec, stage, settings, status, alive, N, nsub, report, every
     held = np.zeros((sim.nsim, len(sim.struts)))
     qpos, qvel, act, qpos_eq, ctrl = sim.qpos, sim.qvel, sim.act, sim.qpos_eq, sim.ctrl
     all_alive, k = True, 0
+    gate = _Gate(sim, settings)
     try:
         for k in range(N + 1):
             s = rec.s[k]   # [qpos - qpos_eq; qvel; act], written in place
             np.subtract(qpos, qpos_eq, out=s[:, :nq])
             s[:, nq:nq + nv] = qvel
             s[:, nq + nv:] = act
-            if k % _CHECK_EVERY == 0 or k == N:
-                _check(sim, s, alive, status, k * dt, settings.runaway)
+            if not gate.states(s, k * dt):
+                _check(sim, s, alive, status, k * dt, settings)
                 all_alive = bool(alive.all())
+                gate.update(alive)
             if k == N or k % every == 0 and k:
                 report.at(k)
             if k == N:
@@ -422,6 +469,10 @@ def _loop(sim, plan, rec, stage, settings, status, alive, N, nsub, report, every
             c = rec.ctrl[k]
             np.matmul(u * plan.dynamic[k], plan.place, out=c)
             c += plan.base_ctrl[k]
+            if not gate.ctrl(c):
+                _check_ctrl(c, alive, status, k * dt, settings)
+                all_alive = bool(alive.all())
+                gate.update(alive)
             ctrl[:] = c
             _advance(sim, k, nsub, dt, alive, all_alive)
             rec.record(sim, k)
@@ -454,13 +505,17 @@ def _fast_loop(sim, plan, rec, stage, settings, status, alive, N, nsub, report, 
     rs, rctrl, rforce, rlength = rec.s, rec.ctrl, rec.force, rec.length
     drive = sim.drive
     all_alive, k = True, 0
+    gate = _Gate(sim, settings)
+    s = np.empty_like(rs[0])
     try:
         for k in range(N + 1):
             raw = rs[k]
             raw[:] = raw_view
-            if k % _CHECK_EVERY == 0 or k == N:
-                _check(sim, raw - sim.s_offset, alive, status, k * dt, settings.runaway)
+            np.subtract(raw, sim.s_offset, out=s)
+            if not gate.states(s, k * dt):
+                _check(sim, s, alive, status, k * dt, settings)
                 all_alive = bool(alive.all())
+                gate.update(alive)
             if k == N or k % every == 0 and k:
                 report.at(k)
             if k == N:
@@ -468,6 +523,10 @@ def _fast_loop(sim, plan, rec, stage, settings, status, alive, N, nsub, report, 
             c = rctrl[k]
             np.matmul(raw, F[k], out=c)
             c += cbase[k]
+            if not gate.ctrl(c):
+                _check_ctrl(c, alive, status, k * dt, settings)
+                all_alive = bool(alive.all())
+                gate.update(alive)
             ctrl[:] = c
             if drive is not None:
                 _advance(sim, k, nsub, dt, alive, all_alive)
@@ -490,7 +549,8 @@ def _compiled_loop(sim, plan, rec, stage, settings, status, alive, N, nsub, repo
     """
     dt = settings.control_step
     F, cbase = plan.fold()
-    run = sim.sims.loop(N=N, nsub=nsub, dt=dt, runaway=settings.runaway, check_every=_CHECK_EVERY, F=F,
+    run = sim.sims.loop(N=N, nsub=nsub, dt=dt, runaway=settings.runaway, command_limit=settings.command_limit,
+                        check_every=_CHECK_EVERY, F=F,
                         c=cbase, s_offset=sim.s_offset, T=np.ascontiguousarray(sim.T), rec_s=rec.s,
                         rec_ctrl=rec.ctrl, rec_force=rec.force, rec_length=rec.length)
     done = 0   # samples whose states (and inputs, below N) are all recorded
@@ -498,7 +558,7 @@ def _compiled_loop(sim, plan, rec, stage, settings, status, alive, N, nsub, repo
 
     def note_stops(last: int) -> None:
         for i in np.flatnonzero(alive & (run.stopped_at >= 0) & (run.stopped_at <= last)):
-            status[i] = _stopped(float(run.stopped_at[i] * dt), int(run.reason[i]), settings.runaway)
+            status[i] = _stopped(float(run.stopped_at[i] * dt), int(run.reason[i]), settings)
             alive[i] = False
 
     try:
@@ -631,28 +691,40 @@ def _fault_factors(stage, actuator, N, dt, nu) -> tuple[np.ndarray, np.ndarray]:
     return dyn, stat
 
 
-def _check(sim, s, alive, status, t, runaway) -> None:
+def _check(sim, s, alive, status, t, settings) -> None:
     """Stop simulations that diverged, or that MuJoCo reset after a warning (their clock went back)."""
     x = np.einsum("kij,kj->ki", sim.T, s)
     finite = np.isfinite(s).all(axis=1)
-    bad = alive & ~(finite & (np.abs(x).max(axis=1, initial=0.0) <= runaway))
+    bad = alive & ~(finite & (np.abs(x).max(axis=1, initial=0.0) <= settings.runaway))
     # MuJoCo restarts the clock when it resets a simulation; half a physics step of slack absorbs the
     # clock's own rounding, which passes 1e-9 s within a minute of simulated time
     reset = alive & ~bad & (np.abs(sim.time.reshape(-1) - t) > 0.5 * sim.physics_step)
     for i in np.flatnonzero(bad):
-        status[i] = _stopped(t, _NON_FINITE if not finite[i] else _RUNAWAY, runaway)
+        status[i] = _stopped(t, _NON_FINITE if not finite[i] else _RUNAWAY, settings)
     for i in np.flatnonzero(reset):
-        status[i] = _stopped(t, _RESET, runaway)
+        status[i] = _stopped(t, _RESET, settings)
     alive &= ~(bad | reset)
 
 
-_NON_FINITE, _RUNAWAY, _RESET = 1, 2, 3   # as _closedloop.c's reason codes
+def _check_ctrl(c, alive, status, t, settings) -> None:
+    """Stop simulations whose ctrl is non-finite or past the command limit, before it is applied."""
+    finite = np.isfinite(c).all(axis=1)
+    bad = alive & ~(finite & (np.abs(c).max(axis=1, initial=0.0) <= settings.command_limit))
+    for i in np.flatnonzero(bad):
+        status[i] = _stopped(t, _BAD_COMMAND if not finite[i] else _HUGE_COMMAND, settings)
+    alive &= ~bad
 
 
-def _stopped(t: float, reason: int, runaway: float) -> Status:
+_NON_FINITE, _RUNAWAY, _RESET, _BAD_COMMAND, _HUGE_COMMAND = 1, 2, 3, 4, 5   # as _closedloop.c's reason codes
+
+
+def _stopped(t: float, reason: int, settings: LoopSettings) -> Status:
+    runaway, command_limit = settings.runaway, settings.command_limit
     text = {_NON_FINITE: "diverged: non-finite state",
             _RUNAWAY: f"diverged: a plant state beyond {runaway:g}",
-            _RESET: "stopped: MuJoCo warning (bad acceleration); it reset the simulation"}[reason]
+            _RESET: "stopped: MuJoCo warning (bad acceleration); it reset the simulation",
+            _BAD_COMMAND: "diverged: non-finite command",
+            _HUGE_COMMAND: f"diverged: a command beyond {command_limit:g}"}[reason]
     return Status(False, t, text)
 
 

@@ -18,7 +18,7 @@ Example (every key; paths are relative to the scenario file)::
     [model.uncertainty]               # swept: nominal plus every vertex
     M_s = 0.2
     [physics]                         # model.PhysicsOptions
-    timestep = 2e-4
+    timestep = 2e-4                   # s, 1e-6 (MIN_TIMESTEP) to 1 s
     integrator = "RK4"
     unilateral_tyre = true
     travel_limits = true
@@ -58,8 +58,9 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 
 from .actuator import ActuatorSettings, Fault
+from . import budget
 from .artifact import Artifact
-from .config import Table, load_toml
+from .config import MAX_COUNT, MAX_SECONDS, Table, load_toml
 from .controllers import CONTROLLER_KINDS, Controller, ControllerConfig
 from .errors import SuspensionSimError
 from .model import TYRES, CompiledModel, PhysicsOptions, compile_model, corner_positions
@@ -71,6 +72,17 @@ from .tyres import run_physics
 from .uncertainty import Polytope, polytope
 
 CONTROLLERS = tuple(CONTROLLER_KINDS)
+#: The smallest physics step (s) a scenario may ask for: 1 us is 200x finer than the default and 50x
+#: finer than the converged reference of ``benchmarks/accuracy.py``; below it a run is hours of MuJoCo.
+MIN_TIMESTEP = 1e-6
+#: The largest physics step (s): far coarser than any of the models' modes can be stepped at.
+MAX_TIMESTEP = 1.0
+#: The largest bump-stop position (m).
+MAX_TRAVEL_LIMIT = 10.0
+#: The largest road height (m, either way) a run may command: no car's suspension spans more.
+MAX_ROAD_HEIGHT = 10.0
+#: The largest noise seed (TOML's largest integer).
+MAX_SEED = 2 ** 63 - 1
 
 
 @dataclass(frozen=True)
@@ -155,12 +167,11 @@ def parse_scenario(data: Mapping[str, Any], name: str = "scenario", file: str | 
     timing = top.table("timing")
     loop = LoopSettings(
         duration=_positive(timing, "duration"), control_step=_positive(timing, "control_step", 1e-3),
-        delay=controller_tab.get("delay", bool, False), controller_start=controller_tab.get("start", float, 0.0),
-        noise=_noise(controller_tab), seed=timing.get("seed", int, 0))
+        delay=controller_tab.get("delay", bool, False),
+        controller_start=controller_tab.nonnegative("start", 0.0, at_most=MAX_SECONDS),
+        noise=_noise(controller_tab), seed=timing.count("seed", 0, maximum=MAX_SEED))
     controller_tab.done()
     _reraise(file, lambda: substeps(loop.control_step, physics.timestep), "timing.control_step")
-    if loop.seed < 0:
-        raise timing.error("seed", f"must be >= 0, got {loop.seed}")
     steps = loop.duration / loop.control_step
     if steps < 1 - 1e-9 or abs(steps - round(steps)) > 1e-6 * steps:
         raise timing.error("duration", f"must be a whole number (>= 1) of control steps "
@@ -184,11 +195,9 @@ def _reraise(file, fn, key):
         raise SuspensionSimError(exc.message, file=exc.file or file, key=exc.key or key) from None
 
 
-def _positive(table: Table, key: str, default=...) -> float:
-    value = table.get(key, float, default)
-    if not value > 0:
-        raise table.error(key, f"must be > 0, got {value!r}")
-    return value
+def _positive(table: Table, key: str, default=..., at_most: float = MAX_SECONDS) -> float:
+    """A finite number in ``(0, at_most]`` (durations and steps: at most :data:`~.config.MAX_SECONDS`)."""
+    return table.positive(key, default, at_most=at_most)
 
 
 def _physics(t: Table, passive: bool, force_limit, lag) -> PhysicsOptions:
@@ -196,24 +205,26 @@ def _physics(t: Table, passive: bool, force_limit, lag) -> PhysicsOptions:
     options = PhysicsOptions(
         unilateral_tyre=t.get("unilateral_tyre", bool, d.unilateral_tyre),
         travel_limits=t.get("travel_limits", bool, d.travel_limits),
-        travel_limit=_positive(t, "travel_limit", None) if t.has("travel_limit") else None,
+        travel_limit=_positive(t, "travel_limit", None, at_most=MAX_TRAVEL_LIMIT),
         actuator_force_limit=force_limit, actuator_lag=lag, passive=passive,
         integrator=t.get("integrator", str, "RK4", choices=("RK4", "Euler", "implicit", "implicitfast")),
-        timestep=_positive(t, "timestep", 2e-4),
+        timestep=_timestep(t, 2e-4),
         tyre=t.get("tyre", str, d.tyre, choices=TYRES), road_grid=_positive(t, "road_grid", d.road_grid),
         speed=_positive(t, "speed", None) if t.has("speed") else None)
     t.done()
     return options
 
 
+def _timestep(t: Table, default: float) -> float:
+    """``physics.timestep`` in [:data:`MIN_TIMESTEP`, :data:`MAX_TIMESTEP`]."""
+    return t.number("timestep", default, at_least=MIN_TIMESTEP, at_most=MAX_TIMESTEP)
+
+
 def _actuator(top: Table, file, actuators) -> tuple[ActuatorSettings, dict]:
     t = top.table("actuator")
-    force_limit = t.get("force_limit", float, None)
-    rate = t.get("rate_limit", float, None)
-    lag = t.get("lag", float, None)
-    for key, value in (("force_limit", force_limit), ("rate_limit", rate), ("lag", lag)):
-        if value is not None and not value > 0:
-            raise t.error(key, f"must be > 0, got {value!r}")
+    force_limit = t.positive("force_limit", None)
+    rate = t.positive("rate_limit", None)
+    lag = t.positive("lag", None, at_most=MAX_SECONDS)
     t.done()
     raw = top.raw("fault", [])
     if not isinstance(raw, list):
@@ -222,7 +233,8 @@ def _actuator(top: Table, file, actuators) -> tuple[ActuatorSettings, dict]:
     for i, entry in enumerate(raw):
         f = Table(entry, f"fault[{i}]", file)
         name = f.get("actuator", str, choices=tuple(actuators))
-        fault = Fault(name, f.get("time", float, 0.0), f.get("efficiency", float, 0.0), f.get("static", bool, False))
+        fault = Fault(name, f.nonnegative("time", 0.0, at_most=MAX_SECONDS), f.number("efficiency", 0.0),
+                      f.get("static", bool, False))
         f.done()
         faults.append(fault)
     settings = ActuatorSettings(rate, tuple(faults))
@@ -237,14 +249,10 @@ def _controller(t: Table, directory: Path) -> ControllerConfig:
 
 
 def _noise(t: Table) -> float | tuple[float, ...]:
-    noise = t.get("noise", (float, list), 0.0)
-    if isinstance(noise, list):
-        if not all(isinstance(v, (int, float)) and not isinstance(v, bool) and v >= 0 for v in noise):
-            raise t.error("noise", f"must be a number or a list of numbers >= 0, got {noise!r}")
-        return tuple(float(v) for v in noise)
-    if noise < 0:
-        raise t.error("noise", f"must be >= 0, got {noise!r}")
-    return noise
+    """One standard deviation for every measured signal, or a list of one per signal: finite, >= 0."""
+    if isinstance(t.raw("noise"), list):
+        return t.numbers("noise", min_length=1, max_length=MAX_COUNT, at_least=0.0)
+    return t.nonnegative("noise", 0.0)
 
 
 # ---------------------------------------------------------------- building the run
@@ -301,9 +309,13 @@ def build_run(s: Scenario, points: Sequence[tuple[str, Mapping[str, float]]] | N
         one (a campaign compiles the same points for every batch).
     """
     points = scenario_points(s) if points is None else points
+    check_size(s, None, len(points))   # before compiling: a ring tyre's road grows with the duration
     physics = _reraise(s.file, lambda: run_physics(s.physics, s.road, s.loop.duration), "physics")
-    models = [_reraise(s.file, lambda: compiler(s.model, v, physics), "physics") for _, v in points]
+    first = _reraise(s.file, lambda: compiler(s.model, points[0][1], physics), "physics")
+    check_size(s, first, len(points))
+    models = [first] + [_reraise(s.file, lambda: compiler(s.model, v, physics), "physics") for _, v in points[1:]]
     heights = sample_road(s.road, s.loop)
+    check_road(heights, s.loop.control_step, s.file)
     controller, artifact = s.controller.build(models[0])
     ny = controller.law(len(models[0].states), s.loop.control_step).n_measured
     noise = np.atleast_1d(s.loop.noise)
@@ -311,6 +323,26 @@ def build_run(s: Scenario, points: Sequence[tuple[str, Mapping[str, float]]] | N
         raise SuspensionSimError(f"has {noise.size} values, the controller measures {ny} signals",
                                  file=s.file, key="controller.noise")
     return Run(s, models, [label for label, _ in points], s.road, heights, controller, artifact)
+
+
+def check_size(s: Scenario, first: CompiledModel | None, simulations: int) -> None:
+    """The run's records (samples x signals x simulations) and MuJoCo steps within :mod:`.budget`'s limit,
+    checked before the road is sampled or anything is recorded.  ``first``: the first simulation's
+    compiled model, for the exact count of signals; None, before anything is compiled, counts only
+    the plant's states (fewer than the signals recorded, so this check is the weaker one)."""
+    samples = s.loop.duration / s.loop.control_step + 1
+    signals = len(get_model(s.model).states) if first is None else budget.signals(first)
+    budget.check(samples, signals, simulations, file=s.file, key="timing.duration")
+    budget.check_steps(s.loop.duration / s.physics.timestep, simulations, file=s.file, key="timing.duration")
+
+
+def check_road(heights: np.ndarray, dt: float, file: str | None = None) -> None:
+    """Road heights finite and within :data:`MAX_ROAD_HEIGHT` of the flat road, before anything runs."""
+    bad = ~(np.abs(heights) <= MAX_ROAD_HEIGHT)
+    if bad.any():
+        k, j = np.argwhere(bad)[0]
+        raise SuspensionSimError(f"reaches {heights[k, j]:.4g} m at t = {k * dt:g} s, past the limit of "
+                                 f"+-{MAX_ROAD_HEIGHT:g} m", file=file, key="road")
 
 
 def sample_road(road: Road, loop: LoopSettings) -> np.ndarray:

@@ -99,11 +99,31 @@ class Verification:
     def from_json(cls, data: Mapping[str, Any]) -> "Verification":
         names = {f.name for f in fields(cls)} - {"evidence"}
         known = {k: v for k, v in data.items() if k in names}
+        _check_record(known)
         for key in ("failures", "checked"):
             known[key] = tuple(known.get(key, ()))
         known["vertex"] = tuple(known.get("vertex", ()))
         known.setdefault("worst_true_norm", None)
         return cls(**known, evidence={k: v for k, v in data.items() if k not in names})
+
+
+def _check_record(known: Mapping[str, Any]) -> None:
+    """The record's shape as :meth:`Verification.to_json` writes it (a ValueError names the field)."""
+    def kind(name, ok, what):
+        if name in known and not ok(known[name]):
+            raise ValueError(f"{name} must be {what}, got {known[name]!r:.40}")
+    is_table = lambda v: isinstance(v, dict)
+    kind("passed", lambda v: isinstance(v, bool), "true or false")
+    kind("stable_everywhere", lambda v: isinstance(v, bool), "true or false")
+    for name in ("failures", "checked"):
+        kind(name, lambda v: isinstance(v, list) and all(isinstance(e, str) for e in v), "a list of strings")
+    for name in ("lmi_residuals", "nominal"):
+        kind(name, is_table, "a table")
+    kind("vertex", lambda v: isinstance(v, list) and all(is_table(e) for e in v), "a list of tables")
+    number = lambda v: v is None or v in ("nan", "inf", "-inf") or \
+        isinstance(v, (int, float)) and not isinstance(v, bool)
+    for name in ("worst_spectral_abscissa", "worst_true_norm", "bound_margin", "min_lmi_residual"):
+        kind(name, number, "a number")
 
 
 # -- state feedback: LQR, H2, H-infinity, mixed ------------------------------------------

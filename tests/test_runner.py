@@ -328,7 +328,8 @@ def test_mujoco_warning_stops_the_simulation_even_without_runaway_check(tmp_path
     unstable = mj.compile_model("thesis-quarter", nominal_values("thesis-quarter", {"C_s": 500.0}), opts)
     K = np.array([[0.0, 0.0, 0.0, 3000.0]])
     tr = run_batch([stable, unstable], step_heights(1, 20000, 0.01), StateFeedback(K, None),
-                   LoopSettings(duration=20.0, control_step=DT, runaway=np.inf), engine=engine)
+                   LoopSettings(duration=20.0, control_step=DT, runaway=np.inf, command_limit=np.inf),
+                   engine=engine)
     assert tr.status[0].ok
     assert not tr.status[1].ok and "MuJoCo warning" in tr.status[1].reason
 
