@@ -44,6 +44,7 @@ import json
 import re
 import struct
 import subprocess
+import zlib
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -56,6 +57,8 @@ from google.protobuf import descriptor_pb2
 from google.protobuf.message import DecodeError
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
+from mcap.records import Attachment, Channel, Chunk, ChunkIndex, DataEnd, Footer, Message, Metadata, Statistics
+from mcap.stream_reader import StreamReader, breakup_chunk
 
 from . import scene as scene3d
 from .errors import SuspensionSimError, native_output_captured
@@ -664,17 +667,136 @@ class Log:
 _CORRUPT = (McapError, struct.error, EOFError, OSError, ValueError, DecodeError, RuntimeError)
 
 
-def read_log(path: str | Path, signals: bool = True) -> Log:
+def read_log(path: str | Path, signals: bool = True, verify: bool = True) -> Log:
     """Read a log written by :func:`write_run` (format 1 or 2); any bad input is a one-line
-    :class:`SuspensionSimError`."""
+    :class:`SuspensionSimError`.  ``verify``: first check every byte of it (:func:`verify_log`)."""
     path = Path(path)
     if not path.is_file():
         raise SuspensionSimError("file not found", file=str(path))
+    if verify:
+        verify_log(path)
     try:
         return _read(path, signals)
     except _CORRUPT as exc:
-        what = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise SuspensionSimError(f"not a readable MCAP log ({what[:200]})", file=str(path)) from None
+        raise SuspensionSimError(f"not a readable MCAP log ({_first_line(exc)})", file=str(path)) from None
+
+
+def _first_line(exc: Exception) -> str:
+    what = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+    return what[:200]
+
+
+def verify_log(path: str | Path) -> None:
+    """Every byte of an MCAP file checked, or a one-line :class:`SuspensionSimError` saying what is corrupt.
+
+    The file is streamed from its magic to its footer (``mcap``'s ``StreamReader`` with
+    ``validate_crcs``): the data section's CRC (which covers the header, so a tampered header is
+    caught although a seeking reader never reads it), every chunk's CRC, each record's framing.  The
+    summary is then held to what was read: its CRC (``Footer.summary_crc``, which ``mcap`` does not
+    check), and its statistics (messages per channel, chunks, attachments, metadata, first and last
+    message times) and chunk indexes to the records actually found.
+    """
+    path = Path(path)
+    _check_magic(path)
+    try:
+        found = _scan(path)
+    except _CORRUPT as exc:
+        raise SuspensionSimError(f"corrupt MCAP log ({_first_line(exc)})", file=str(path)) from None
+    problem = _summary_problem(found)
+    if problem:
+        raise SuspensionSimError(f"corrupt MCAP log (summary: {problem})", file=str(path))
+
+
+@dataclass
+class _Scan:
+    """What streaming an MCAP file found, data section and summary apart."""
+
+    messages: dict[int, int] = field(default_factory=dict)   # channel id: count
+    times: list[int] = field(default_factory=list)           # first and last log time
+    chunks: int = 0
+    attachments: int = 0
+    metadata: int = 0
+    channels: dict[int, str] = field(default_factory=dict)
+    data_end: bool = False
+    statistics: Statistics | None = None
+    chunk_indexes: int = 0
+    summary_channels: dict[int, str] = field(default_factory=dict)
+    footer: Footer | None = None
+    summary_crc: int | None = None
+
+
+def _scan(path: Path) -> _Scan:
+    found = _Scan()
+    with open(path, "rb") as f:
+        for record in StreamReader(f, validate_crcs=True, emit_chunks=True).records:
+            if isinstance(record, DataEnd):
+                found.data_end = True
+            elif isinstance(record, Footer):
+                found.footer = record
+            elif found.data_end:
+                _summary_record(found, record)
+            elif isinstance(record, Chunk):
+                found.chunks += 1
+                for inner in breakup_chunk(record, validate_crc=True):
+                    _data_record(found, inner)
+            else:
+                _data_record(found, record)
+        if found.footer is not None and found.footer.summary_start and found.footer.summary_crc:
+            end = f.seek(0, 2) - 8 - 4          # the footer's CRC field, then the closing magic
+            f.seek(found.footer.summary_start)
+            found.summary_crc = zlib.crc32(f.read(end - found.footer.summary_start))
+    return found
+
+
+def _data_record(found: _Scan, record) -> None:
+    if isinstance(record, Message):
+        found.messages[record.channel_id] = found.messages.get(record.channel_id, 0) + 1
+        found.times = [min(found.times[0], record.log_time), max(found.times[1], record.log_time)] \
+            if found.times else [record.log_time, record.log_time]
+    elif isinstance(record, Channel):
+        found.channels[record.id] = record.topic
+    elif isinstance(record, Attachment):
+        found.attachments += 1
+    elif isinstance(record, Metadata):
+        found.metadata += 1
+
+
+def _summary_record(found: _Scan, record) -> None:
+    if isinstance(record, Statistics):
+        found.statistics = record
+    elif isinstance(record, ChunkIndex):
+        found.chunk_indexes += 1
+    elif isinstance(record, Channel):
+        found.summary_channels[record.id] = record.topic
+
+
+def _summary_problem(found: _Scan) -> str:
+    """What in the summary disagrees with the data, or ``""``."""
+    if not found.data_end or found.footer is None:
+        return "no data end or footer"
+    if found.footer.summary_crc and found.summary_crc != found.footer.summary_crc:
+        return f"CRC {found.summary_crc} where the footer says {found.footer.summary_crc}"
+    stats = found.statistics
+    if stats is None:
+        return "no statistics record"
+    counts = {cid: n for cid, n in stats.channel_message_counts.items() if n}
+    checks = [("messages", stats.message_count, sum(found.messages.values())),
+              ("messages per channel", counts, found.messages),
+              ("chunks", stats.chunk_count, found.chunks), ("chunk indexes", found.chunk_indexes, found.chunks),
+              ("attachments", stats.attachment_count, found.attachments),
+              ("metadata records", stats.metadata_count, found.metadata),
+              ("channels", found.summary_channels, found.channels)]
+    if found.times:
+        checks.append(("message times", [stats.message_start_time, stats.message_end_time], found.times))
+    for what, said, seen in checks:
+        if said != seen:
+            return f"{what}: {_show(said)} where the file holds {_show(seen)}"
+    return ""
+
+
+def _show(value) -> str:
+    text = str(value)
+    return text if len(text) <= 60 else text[:57] + "..."
 
 
 def _record(meta: dict, name: str, key: str, path: Path) -> str:
@@ -684,12 +806,22 @@ def _record(meta: dict, name: str, key: str, path: Path) -> str:
     return value
 
 
+def _check_magic(path: Path) -> None:
+    try:
+        with open(path, "rb") as f:
+            magic = f.read(8)
+    except OSError as exc:
+        raise SuspensionSimError(f"cannot read ({exc.strerror or exc})", file=str(path)) from None
+    if magic != _MAGIC:
+        raise SuspensionSimError("not an MCAP file (bad magic)", file=str(path))
+
+
+_MAGIC = b"\x89MCAP0\r\n"
+
+
 def _read(path: Path, signals: bool) -> Log:
+    _check_magic(path)
     with open(path, "rb") as f:
-        magic = f.read(8)
-        if magic != b"\x89MCAP0\r\n":
-            raise SuspensionSimError("not an MCAP file (bad magic)", file=str(path))
-        f.seek(0)
         reader = make_reader(f, validate_crcs=True)
         summary = reader.get_summary()
         if summary is None:

@@ -197,7 +197,7 @@ def test_specs_are_accepted_and_synthesized_or_rejected_in_one_line(index, data,
     artifact = accepted_or_one_error(lambda: run_design(spec))
     if artifact is None:
         return
-    if artifact.verification.get("passed"):
+    if artifact.verification.passed:
         assert np.all(np.isfinite(artifact.gain)), "a non-finite gain was verified"
         assert math.isfinite(artifact.bound)
     tmp = tmp_path_factory.mktemp("spec")

@@ -1,4 +1,9 @@
-"""``suspension-sim inspect RUN.mcap``: topics, duration, metadata, attachments and events of a run log."""
+"""``suspension-sim inspect RUN.mcap [--quick]``: topics, duration, metadata, attachments and events of a run log.
+
+The whole file is checked first (:func:`~suspension_sim.log.verify_log`: chunk, data-section and
+summary CRCs, the summary against the records); a corrupt log is one line and exit code 2.
+``--quick`` skips that check.
+"""
 from __future__ import annotations
 
 from ..log import read_log
@@ -7,11 +12,14 @@ from ..log import read_log
 def register(sub) -> None:
     p = sub.add_parser("inspect", help="list a run log's topics, duration, metadata, attachments and events")
     p.add_argument("log", help="run log (MCAP), e.g. out/full_bump_50.mcap")
+    p.add_argument("--quick", action="store_true",
+                   help="skip checking the whole file (every chunk's CRC, the data section's and the summary's); "
+                        "read only the summary, metadata, attachments and events")
     p.set_defaults(run=run)
 
 
 def run(args) -> int:
-    log = read_log(args.log, signals=False)
+    log = read_log(args.log, signals=False, verify=not args.quick)
     head = log.metadata.get("suspension_sim", {})
     sc = log.metadata.get("scenario", {})
     rn = log.metadata.get("run", {})
