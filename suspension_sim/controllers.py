@@ -141,8 +141,10 @@ class DynamicFeedback:
 
 
 def from_artifact(artifact: Artifact, model: str, states: tuple[str, ...],
-                  actuators: tuple[str, ...], file: str | None = None) -> Controller:
-    """The loop controller of a synthesized artifact, checked against the model it drives."""
+                  actuators: tuple[str, ...], file: str | None = None,
+                  disturbances: tuple[str, ...] | None = None) -> Controller:
+    """The loop controller of a synthesized artifact, checked against the model it drives
+    (``disturbances``, if given: the model's road inputs, which the change of variables must match)."""
     if artifact.plant != model:
         raise SuspensionSimError(f"artifact is for plant {artifact.plant!r}, the scenario's model is {model!r}",
                                  file=file, key="plant")
@@ -159,6 +161,9 @@ def from_artifact(artifact: Artifact, model: str, states: tuple[str, ...],
     if K.shape != (len(actuators), len(states)):
         raise SuspensionSimError(f"K has shape {K.shape}, expected {(len(actuators), len(states))}", file=file, key="K")
     E = None if artifact.change_of_variables is None else np.array(artifact.change_of_variables, float)
+    if E is not None and disturbances is not None and E.shape != (len(states), len(disturbances)):
+        raise SuspensionSimError(f"has shape {E.shape}, expected {(len(states), len(disturbances))} (states x road "
+                                 f"inputs {', '.join(disturbances)})", file=file, key="change_of_variables")
     return StateFeedback(K, E, name=artifact.name)
 
 
@@ -234,7 +239,8 @@ class ArtifactConfig:
 
     def build(self, first: "CompiledModel") -> tuple[Controller, Artifact | None]:
         artifact = self.artifact if self.artifact is not None else load_artifact(_existing(self.path))
-        return from_artifact(artifact, first.name, first.states, first.actuators, file=str(self.path)), artifact
+        return from_artifact(artifact, first.name, first.states, first.actuators, file=str(self.path),
+                             disturbances=first.disturbances), artifact
 
 
 @dataclass(frozen=True)
@@ -252,7 +258,8 @@ class SpecConfig:
         from .design import run_design   # synthesis only here: the loop never imports cvxpy
         from .spec import load_spec
         artifact = run_design(load_spec(_existing(self.path)))
-        return from_artifact(artifact, first.name, first.states, first.actuators, file=str(self.path)), artifact
+        return from_artifact(artifact, first.name, first.states, first.actuators, file=str(self.path),
+                             disturbances=first.disturbances), artifact
 
 
 @dataclass(frozen=True)

@@ -217,3 +217,54 @@ def test_an_absurd_command_stops_before_it_is_applied_on_both_engines():
         assert _first(np.abs(tr.command[0][:, 0]) > 1e8) == k > 0
         assert np.array_equal(tr.x[0][k], tr.x[0][-1])   # frozen from the stop on: the command was not applied
     assert len({tr.status[0] for tr in runs}) == 1 and len({tr.status[1] for tr in runs}) == 1
+
+
+# ---------------------------------------------------------------- artifacts: validated on load
+
+def _artifact(name: str) -> dict:
+    import json
+    return json.loads((REPO / "controllers" / f"{name}.json").read_text())
+
+
+ARTIFACT_ODDITIES = {   # (artifact, its change, the one-line message at load)
+    "K a string": ("thesis_quarter_h2gc_20", {"K": "abc"}, "K: expected a list, got 'abc'"),
+    "bound a string": ("thesis_quarter_h2gc_20", {"bound": "abc"}, "bound: expected a number, got 'abc'"),
+    "unknown measured name": ("paper_bench_sof", {"measured": ["zz"]},
+                              "measured: unknown state 'zz'; the artifact's states: x1, x2, x3, x4"),
+    "change of variables 1x2": ("thesis_quarter_h2gc_20", {"change_of_variables": [[1.0, 2.0]]},
+                                "change_of_variables: must be 4xn, got shape 1x2"),
+    "change of variables nan": ("thesis_quarter_h2gc_20", {"change_of_variables": [[NAN]] * 4},
+                                "change_of_variables: must be finite, got nan"),
+    "gain 1e300": ("thesis_quarter_h2gc_20", {"K": [[1e300, 0.0, 0.0, 0.0]]}, "K: must be <= 1e+12, got 1e+300"),
+    "gain nan": ("thesis_quarter_h2gc_20", {"K": [[NAN, 0.0, 0.0, 0.0]]}, "K: must be finite, got nan"),
+    "verified with a nan bound": ("thesis_quarter_h2gc_20", {"bound": "nan"},
+                                  "bound: a verified design has a finite bound, got nan"),
+    "verification vertex a number": ("thesis_quarter_h2gc_20", {"verification.vertex": [1.0]},
+                                     "verification: malformed verification record (vertex must be a list of "
+                                     "tables, got [1.0])"),
+}
+
+
+@pytest.mark.parametrize("case", list(ARTIFACT_ODDITIES))
+def test_an_odd_artifact_is_one_line_at_load(case):
+    from suspension_sim.artifact import from_json
+    name, change, message = ARTIFACT_ODDITIES[case]
+    data = _artifact(name)
+    for key, value in change.items():
+        *head, last = key.split(".")
+        target = data
+        for k in head:
+            target = target[k]
+        target[last] = value
+    assert error_of(lambda: from_json(data, "a.json")) == f"a.json: {message}"
+
+
+def test_a_change_of_variables_for_other_road_inputs_is_one_line_when_the_run_is_built(tmp_path):
+    import json
+    data = _artifact("thesis_quarter_h2gc_20")
+    data["change_of_variables"] = [[1.0, 2.0]] * 4
+    path = tmp_path / "a.json"
+    path.write_text(json.dumps(data))
+    s = parse_scenario(quarter(controller={"path": str(path)}), "s", FILE)
+    assert error_of(lambda: build_run(s)) == (f"{path}: change_of_variables: has shape (4, 2), expected (4, 1) "
+                                              "(states x road inputs w)")
