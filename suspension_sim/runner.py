@@ -127,7 +127,13 @@ def substeps(control_step: float, physics_step: float) -> int:
     if n < 1 or abs(n * physics_step - control_step) > 1e-9 * control_step:
         raise SuspensionSimError(f"control step {control_step:g} s is not a whole multiple of the "
                                  f"physics step {physics_step:g} s", key="timing.control_step")
+    if n > _MAX_INT:
+        raise SuspensionSimError(f"control step {control_step:g} s is {n:.3g} physics steps of {physics_step:g} s, "
+                                 f"past {_MAX_INT}", key="timing.control_step")
     return n
+
+
+_MAX_INT = 2 ** 31 - 1   # the C loop counts samples and physics steps in int
 
 
 def road_controls(compiled: CompiledModel, heights: np.ndarray, dt: float) -> np.ndarray:
@@ -321,6 +327,8 @@ def run_batch(models: list[CompiledModel], heights: np.ndarray, controller: Cont
     dt = settings.control_step
     nsub = substeps(dt, first.model.opt.timestep)
     N = settings.samples
+    if N >= _MAX_INT:
+        raise SuspensionSimError(f"{N:.3g} control samples, past {_MAX_INT - 1}", key="timing.duration")
     if heights.shape != (N + 1, len(first.disturbances)):
         raise ValueError(f"heights must be {(N + 1, len(first.disturbances))}, got {heights.shape}")
     if engine not in ENGINES:

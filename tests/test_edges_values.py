@@ -268,3 +268,13 @@ def test_a_change_of_variables_for_other_road_inputs_is_one_line_when_the_run_is
     s = parse_scenario(quarter(controller={"path": str(path)}), "s", FILE)
     assert error_of(lambda: build_run(s)) == (f"{path}: change_of_variables: has shape (4, 2), expected (4, 1) "
                                               "(states x road inputs w)")
+
+
+def test_counts_the_c_loop_cannot_hold_are_one_line_whatever_the_budget():
+    from suspension_sim.runner import substeps
+    assert error_of(lambda: substeps(1.0, 1e-10)) == (
+        "timing.control_step: control step 1 s is 1e+10 physics steps of 1e-10 s, past 2147483647")
+    cm = _quarter_models(6000.0)
+    settings = LoopSettings(duration=1e7, control_step=1e-3)
+    assert error_of(lambda: run_batch(cm, np.zeros((2, 1)), StateFeedback(np.zeros((1, 4)), None), settings)) == (
+        "timing.duration: 1e+10 control samples, past 2147483646")
