@@ -504,7 +504,7 @@ def record(scenario, run, trajectories: Trajectories, metrics=None, ticks: tuple
         return Recording(topics, [], [], ticks_ns, batch, span=(lo, hi))
     metadata = [("suspension_sim", _head(scenario, tr.engine)), ("scenario", _scenario_record(scenario)), ("run", {
         "labels": json.dumps(tr.labels), "slugs": json.dumps(slugs), "control_step": repr(tr.control_step),
-        "physics_step": repr(tr.physics_step), "samples": str(N),
+        "physics_step": repr(tr.physics_step), **_step_record(run), "samples": str(N),
         "status": json.dumps([{"ok": s.ok, "stopped_at": s.stopped_at, "reason": s.reason} for s in tr.status]),
         "interrupted": json.dumps(bool(tr.interrupted)), "layout": json.dumps(layout.to_json()),
         "signal_fields": json.dumps(fields),
@@ -544,12 +544,20 @@ def write_failure(path: str | Path, scenario, reason: str, run=None) -> Path:
     empty = {k: [] for k in SignalColumns.__dataclass_fields__ if k != "extra"}
     metadata = [("suspension_sim", _head(scenario, None)), ("scenario", _scenario_record(scenario)), ("run", {
         "labels": "[]", "slugs": "[]", "control_step": repr(scenario.loop.control_step),
-        "physics_step": repr(scenario.physics.timestep), "samples": "0", "status": "[]",
+        "physics_step": repr(run.scenario.physics.timestep if run is not None else scenario.physics.timestep),
+        **_step_record(run), "samples": "0", "status": "[]",
         "interrupted": "false", "layout": json.dumps(empty), "signal_fields": '["t"]', "failed": reason})]
     message = log_message(0, ERROR, f"run failed: {reason}")
     rec = Recording([Topic("/run/events", "foxglove.Log", LOG_SCHEMA)], metadata,
                     _attachments(scenario, run, with_model=False), [0], lambda k: [(0, 0, message)])
     return write_recording(path, rec)
+
+
+def _step_record(run) -> dict[str, str]:
+    """``physics_step_choice``: how the run's physics step was chosen (JSON of
+    :class:`~suspension_sim.timestep.StepChoice`); logs before #16 have none (their step is ``physics_step``)."""
+    step = getattr(run, "step", None)
+    return {} if step is None else {"physics_step_choice": json.dumps(step.to_json())}
 
 
 def _head(scenario, engine: str | None) -> dict[str, str]:

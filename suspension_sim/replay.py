@@ -9,8 +9,11 @@ stands in for the scenario's own.
 
 :func:`replay` re-simulates with the same settings (model, parameter
 points, physics, actuator, faults, road, controller, loop, seed) and
-compares every logged signal.  With the package versions the log records
-equal to the running ones the result must be bit-identical (NaN equals
+compares every logged signal.  The physics step is the logged one
+(``run`` metadata ``physics_step``, in every log format), not chosen
+again: a scenario without ``physics.timestep`` gets its step per batch
+(:mod:`.timestep`), and a log from before that ran at the old default.
+With the package versions the log records equal to the running ones the result must be bit-identical (NaN equals
 NaN).  With other versions it passes if every value is within
 ``TOLERANCE``: ``|replayed - logged| <= ATOL + RTOL * max|logged|`` per
 field and simulation (the field's scale), and says so.  An interrupted run
@@ -177,7 +180,7 @@ def replay(path: str | Path, tolerance: bool | None = None) -> ReplayResult:
     notes = []
     with tempfile.TemporaryDirectory(prefix="suspension_sim_replay_") as tmp:
         s = materialize(log, tmp)
-        r = build_run(s)
+        r = build_run(s, physics_step=tr0.physics_step)   # the logged step, never chosen again
     if r.labels != tr0.labels:
         raise SuspensionSimError(f"the scenario rebuilds simulations {r.labels}, the log has {tr0.labels}",
                                  file=str(path))

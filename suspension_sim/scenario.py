@@ -18,7 +18,7 @@ Example (every key; paths are relative to the scenario file)::
     [model.uncertainty]               # swept: nominal plus every vertex
     M_s = 0.2
     [physics]                         # model.PhysicsOptions
-    timestep = 2e-4                   # s, 1e-6 (MIN_TIMESTEP) to 1 s
+    timestep = 2e-4                   # s, 1e-6 (MIN_TIMESTEP) to 1 s; absent: chosen per batch (.timestep)
     integrator = "RK4"
     unilateral_tyre = true
     travel_limits = true
@@ -68,6 +68,7 @@ from .parameters import resolve
 from .plants import get_model, nominal_values
 from .road import Road, WheelGeometry, parse_road
 from .runner import LoopSettings, Trajectories, run_batch, substeps
+from .timestep import StepChoice, choose, default_step, ladder_step
 from .tyres import run_physics
 from .uncertainty import Polytope, polytope
 
@@ -102,6 +103,9 @@ class Scenario:
         noise) is in ``loop``.
     source : Mapping
         The data it was parsed from (logged when there is no file).
+    automatic_step : bool
+        ``physics.timestep`` was not set: ``physics.timestep`` is the model's default, and
+        :func:`build_run` reduces it per batch (:mod:`suspension_sim.timestep`).
     """
 
     name: str
@@ -117,6 +121,7 @@ class Scenario:
     controller: ControllerConfig
     loop: LoopSettings
     source: Mapping[str, Any] = field(default_factory=dict)
+    automatic_step: bool = False
 
     @property
     def base_dir(self) -> Path:
@@ -159,7 +164,9 @@ def parse_scenario(data: Mapping[str, Any], name: str = "scenario", file: str | 
     unc.done()
     model_tab.done()
     actuator, actuator_phys = _actuator(top, file, plant.actuators)
-    physics = _physics(top.table("physics"), passive, **actuator_phys)
+    physics_tab = top.table("physics")
+    automatic_step = not physics_tab.has("timestep")
+    physics = _physics(physics_tab, passive, **actuator_phys)
     road_tab = top.table("road")
     road = _reraise(file, lambda: parse_road(road_tab, wheel_geometry(model, nominal), base_dir(file)), "road")
     controller_tab = top.table("controller")
@@ -171,6 +178,9 @@ def parse_scenario(data: Mapping[str, Any], name: str = "scenario", file: str | 
         controller_start=controller_tab.nonnegative("start", 0.0, at_most=MAX_SECONDS),
         noise=_noise(controller_tab), seed=timing.count("seed", 0, maximum=MAX_SEED))
     controller_tab.done()
+    if automatic_step:   # the default on the control step's ladder; build_run may reduce it
+        physics = replace(physics, timestep=ladder_step(loop.control_step,
+                                                        default_step(model, physics.integrator, physics.tyre)))
     _reraise(file, lambda: substeps(loop.control_step, physics.timestep), "timing.control_step")
     steps = loop.duration / loop.control_step
     if steps < 1 - 1e-9 or abs(steps - round(steps)) > 1e-6 * steps:
@@ -179,7 +189,7 @@ def parse_scenario(data: Mapping[str, Any], name: str = "scenario", file: str | 
     timing.done()
     top.done()
     return Scenario(name, file, description, model, passive, overrides, box, physics, actuator, road,
-                    controller, loop, dict(data))
+                    controller, loop, dict(data), automatic_step)
 
 
 def wheel_geometry(model: str, values: Mapping[str, float]) -> WheelGeometry:
@@ -271,6 +281,7 @@ class Run:
     heights: np.ndarray          # (samples + 1, n_road) at the control instants
     controller: Controller
     artifact: Artifact | None
+    step: StepChoice | None = None   # the physics step and why (build_run sets it)
 
     def simulate(self, progress=None, threads: int | None = None, engine: str = "auto",
                  samples: int | None = None, on_chunk=None, chunk: float | None = None) -> Trajectories:
@@ -296,7 +307,7 @@ def scenario_points(s: Scenario) -> list[tuple[str, dict[str, float]]]:
 
 
 def build_run(s: Scenario, points: Sequence[tuple[str, Mapping[str, float]]] | None = None,
-              compiler: Compiler = compile_model) -> Run:
+              compiler: Compiler = compile_model, physics_step: float | None = None) -> Run:
     """The one way from a scenario to a run: compile a model per point, sample the road, build the controller.
 
     Parameters
@@ -307,8 +318,16 @@ def build_run(s: Scenario, points: Sequence[tuple[str, Mapping[str, float]]] | N
     compiler : callable, optional
         ``compiler(model, values, physics)``: :func:`~suspension_sim.model.compile_model`, or a memoized
         one (a campaign compiles the same points for every batch).
+    physics_step : float, optional
+        Pin the physics step (``replay``: the logged one).  Default: the scenario's ``physics.timestep``,
+        or, where it sets none, the step :func:`physics_step_for` chooses for these points.
+
+    The run's scenario is ``s`` with the step it runs at (``Run.scenario.physics.timestep``); ``Run.step``
+    says why.
     """
     points = scenario_points(s) if points is None else points
+    step = physics_step_for(s, points, physics_step)
+    s = replace(s, physics=replace(s.physics, timestep=step.step))
     check_size(s, None, len(points))   # before compiling: a ring tyre's road grows with the duration
     physics = _reraise(s.file, lambda: run_physics(s.physics, s.road, s.loop.duration), "physics")
     first = _reraise(s.file, lambda: compiler(s.model, points[0][1], physics), "physics")
@@ -322,7 +341,26 @@ def build_run(s: Scenario, points: Sequence[tuple[str, Mapping[str, float]]] | N
     if noise.size not in (1, ny):
         raise SuspensionSimError(f"has {noise.size} values, the controller measures {ny} signals",
                                  file=s.file, key="controller.noise")
-    return Run(s, models, [label for label, _ in points], s.road, heights, controller, artifact)
+    return Run(s, models, [label for label, _ in points], s.road, heights, controller, artifact, step)
+
+
+def physics_step_for(s: Scenario, points: Sequence[tuple[str, Mapping[str, float]]],
+                     pinned: float | None = None) -> StepChoice:
+    """The physics step a batch of ``points`` of ``s`` runs at: ``pinned`` if given, the scenario's own
+    ``physics.timestep`` if it sets one, else :func:`~suspension_sim.timestep.choose`'s."""
+    if pinned is not None:
+        _reraise(s.file, lambda: substeps(s.loop.control_step, pinned), "physics.timestep")
+        return StepChoice(float(pinned), "log")
+    if not s.automatic_step:
+        return StepChoice(s.physics.timestep, "scenario")
+    p = s.physics
+    step = _reraise(s.file, lambda: choose(s.model, points, p.integrator, p.passive, p.actuator_lag,
+                                           s.loop.control_step, p.tyre), "physics.timestep")
+    if step.step < MIN_TIMESTEP:
+        raise SuspensionSimError(f"the point {step.point} has a mode at {step.fastest:.4g} rad/s: a stable step "
+                                 f"would be {step.step:.3g} s, below {MIN_TIMESTEP:g} s", file=s.file,
+                                 key="physics.timestep")
+    return step
 
 
 def check_size(s: Scenario, first: CompiledModel | None, simulations: int) -> None:

@@ -141,8 +141,9 @@ BAD = {
     "control step not a multiple": (
         _sub("control_step = 1e-3", "control_step = 1.5e-4") + "[physics]\ntimestep = 1e-4\n",
         ["timing.control_step", "not a whole multiple"]),
-    "control step below physics step": (_sub("control_step = 1e-3", "control_step = 1e-5"),
-                                        ["timing.control_step"]),
+    # a physics step the scenario sets (an automatic one follows the control step: tests/test_timestep.py)
+    "control step below physics step": (_sub("control_step = 1e-3", "control_step = 1e-5")
+                                        + "[physics]\ntimestep = 2e-4\n", ["timing.control_step"]),
     "unknown model": (_sub("thesis-quarter", "thesis-moon"), ["model.name", "'thesis-moon'"]),
     # The key is reported as plant.parameters.*: see test_parameter_errors_name_the_scenario_key.
     "unknown parameter": (_sub("[road]", "[model.parameters]\nM_x = 1.0\n\n[road]"),

@@ -17,7 +17,7 @@ from ..metrics import CORNERS, corner_name
 from ..errors import SuspensionSimError
 from ..log import read_log, slug, write_run
 from ..model import probes
-from ..scenario import build_run, parse_scenario
+from ..scenario import build_run, parse_scenario, physics_step_for
 from .jobs import METRIC_FIELDS, Job, job_rows
 from .parse import Campaign
 from .results import write_rows
@@ -130,6 +130,9 @@ def point_scenario(c: Campaign, j: Job, i: int, why: str = "") -> dict:
     p = j.points[i]
     data = copy.deepcopy(dict(j.data))
     data["model"] = {**data["model"], "parameters": dict(p.values)}
+    # the batch's physics step (chosen from all its points), not the one this point alone would get
+    step = physics_step_for(j.scenario(), [(q.label, q.values) for q in j.points])
+    data["physics"] = {**data.get("physics", {}), "timestep": step.step}
     fl = j.fault
     who = corner_name(fl.actuator) if fl and fl.actuator in CORNERS else fl.actuator if fl else ""
     fault = f"fault: actuator {who} at {fl.efficiency:g} from {fl.time:g} s" if fl else "no fault case"

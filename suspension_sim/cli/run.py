@@ -36,10 +36,10 @@ def register(sub) -> None:
 def run(args) -> int:
     scenario = load_scenario(resolve(args.scenario, ("scenarios",))[0])
     say = (lambda *a: None) if args.quiet else (lambda msg: print(msg, file=sys.stderr, flush=True))
-    say(f"scenario {scenario.name}: {scenario.model}, {scenario.loop.duration:g} s, "
-        f"control {scenario.loop.control_step * 1e3:g} ms / physics {scenario.physics.timestep * 1e3:g} ms")
     output = Path(args.output) if args.output else Path("out") / f"{scenario.name}.mcap"
     r = build_run(scenario)
+    say(f"scenario {scenario.name}: {scenario.model}, {scenario.loop.duration:g} s, "
+        f"control {scenario.loop.control_step * 1e3:g} ms / physics {r.step.describe()}")
     check_imported(r, args.strict, say)
     with live.run_stream(args, scenario, r) as stream:
         code = _simulate_and_log(args, scenario, r, output, stream)
