@@ -33,12 +33,14 @@ its nonlinearity acted in the reference run and says so.
 
 The recommended default step of a model is the largest RK4 step at which
 every *shipped* scenario of that model passes; the variants show what each
-nonlinearity does to that choice.  ``--throughput`` prints how much each
-shipped scenario's metrics move from 0.2 ms to given steps, and the shipped
-campaigns' CPU time at both.  The claim covers the shipped scenarios, not
-points far outside their polytopes: there a stiffer plant needs a smaller
-step (the passive quarter car at M_s x0.01 diverges at 1 ms, not at 0.2 ms).  Nothing here is a test: tests/test_accuracy.py
-asserts the claims at the measured tolerances.
+nonlinearity does to that choice.  It is ``suspension_sim.timestep.DEFAULT_STEP``,
+the step a scenario without ``physics.timestep`` runs at, reduced per batch
+where a point far outside the polytope is stiffer (the passive quarter car
+at M_s x0.01 diverges at 1 ms: its batch runs at 1/19 ms).
+``--throughput`` prints how much each shipped scenario's metrics move from
+0.2 ms to the defaults (or given steps), and the shipped campaigns' CPU time
+at 0.2 ms and at their automatic steps, in one run.  Nothing here is a test:
+tests/test_accuracy.py asserts the claims at the measured tolerances.
 """
 from __future__ import annotations
 
@@ -61,6 +63,7 @@ from suspension_sim.model import probes  # noqa: E402
 from suspension_sim.resources import folder  # noqa: E402
 from suspension_sim.runner import run_batch  # noqa: E402
 from suspension_sim.scenario import build_run, parse_scenario  # noqa: E402
+from suspension_sim.timestep import DEFAULT_STEP  # noqa: E402
 
 CONTROL_STEP = 1e-3
 STEPS = (1, 2, 4, 5, 10)            # physics step = CONTROL_STEP / n
@@ -263,33 +266,37 @@ CAMPAIGNS = ("quarter_beyond_polytope", "full_car_h2_vs_lqr", "bench_sof_deratin
 BEFORE = 2e-4      # the physics step every scenario ran at before issue #16
 
 
-def throughput(name: str, after: dict[str, float], jobs_max: int | None = None, log=print) -> dict:
-    """CPU seconds of a campaign's batches at ``BEFORE`` and at the model's step in ``after``, in turns.
+def throughput(name: str, jobs_max: int | None = None, log=print) -> dict:
+    """CPU seconds of a campaign's batches at ``BEFORE`` and at the automatic step, in turns.
 
-    Each batch runs at both steps one after the other (one thread, this
-    process), so both see the same load; the model compiles are included.
+    Each batch runs at both one after the other (one thread, this process), so both see the same load;
+    the model compiles are included.  "after" is the batch as the campaign runs it: the shipped
+    campaigns set no physics step, so each batch gets :func:`suspension_sim.timestep.choose`'s.
     """
     from suspension_sim import campaign as cp
 
     c = cp.load_campaign(folder("campaigns") / f"{name}.toml")
-    model = next(k for k, v in MODELS.items() if c.base["model"]["name"] == _load(v[0])[0]["model"]["name"])
+    model = c.base["model"]["name"]
     todo = cp.jobs(c)[:jobs_max]
     cpu = {"before": 0.0, "after": 0.0}
-    sims = 0
+    sims, steps = 0, {}
     for job in todo:
-        for when, step in (("before", BEFORE), ("after", after[model])):
-            data = copy.deepcopy(dict(job.data))
-            data.setdefault("physics", {})["timestep"] = step
-            j = replace(job, data=data)
+        before = copy.deepcopy(dict(job.data))
+        before.setdefault("physics", {})["timestep"] = BEFORE
+        step = job.build().step
+        steps[job.controller] = steps.get(job.controller, set()) | {step.step}
+        for when, j in (("before", replace(job, data=before)), ("after", job)):
             start = time.process_time()
             rows = cp.run_job(j)
             cpu[when] += time.process_time() - start
         sims += len(rows)
+    chosen = {k: sorted(v) for k, v in steps.items()}
     out = dict(campaign=name, model=model, batches=len(todo), simulations=sims, before_step=BEFORE,
-               after_step=after[model], cpu_before=cpu["before"], cpu_after=cpu["after"],
+               after_steps=chosen, cpu_before=cpu["before"], cpu_after=cpu["after"],
                ratio=cpu["before"] / cpu["after"])
+    shown = ", ".join(f"{k} {'/'.join(f'{h * 1e3:.4g}' for h in v)} ms" for k, v in chosen.items())
     log(f"  {name:<26} {len(todo)} batches, {sims} simulations: {cpu['before']:.1f} s CPU at "
-        f"{BEFORE * 1e3:g} ms, {cpu['after']:.1f} s at {after[model] * 1e3:g} ms: {out['ratio']:.2f}x")
+        f"{BEFORE * 1e3:g} ms, {cpu['after']:.1f} s at the automatic steps ({shown}): {out['ratio']:.2f}x")
     return out
 
 
@@ -322,9 +329,10 @@ def main(argv=None) -> int:
     ap.add_argument("--model", choices=tuple(MODELS), action="append", help="only these models")
     ap.add_argument("--quick", action="store_true", help="shipped scenarios only, RK4 only")
     ap.add_argument("--json", type=Path, help="also write every number here")
-    ap.add_argument("--throughput", metavar="MODEL=STEP", nargs="+",
+    ap.add_argument("--throughput", metavar="MODEL=STEP", nargs="*",
                     help="instead: each shipped scenario's change from 0.2 ms to these steps (s), e.g. "
-                         "quarter=1e-3, and the shipped campaigns' CPU time at both")
+                         "quarter=1e-3 (default: each model's DEFAULT_STEP), and the shipped campaigns' CPU time at 0.2 ms and at their automatic "
+                         "steps (suspension_sim.timestep)")
     ap.add_argument("--batches", type=int, help="with --throughput: time only the first N batches of each campaign")
     args = ap.parse_args(argv)
     log = lambda msg: print(msg, flush=True)    # noqa: E731
@@ -332,12 +340,13 @@ def main(argv=None) -> int:
     log(f"accuracy: {os.cpu_count()} CPUs, load average {load0[0]:.2f} at start; reference RK4 at "
         f"{CONTROL_STEP / REFERENCE * 1e6:g} us, checked against {CONTROL_STEP / CHECK * 1e6:g} us; "
         f"tolerance {TOLERANCE:g}")
-    if args.throughput:
-        after = {k: float(v) for k, v in (a.split("=") for a in args.throughput)}
+    if args.throughput is not None:
+        after = {k: float(v) for k, v in (a.split("=") for a in args.throughput)} or \
+            {k: DEFAULT_STEP[_load(v[0])[0]["model"]["name"]] for k, v in MODELS.items()}
         log("shipped scenarios, RK4 at 0.2 ms against the new steps:")
         diffs = changes(after, log=log)
         log("campaign throughput, CPU, one thread:")
-        rows = [throughput(name, after, args.batches, log=log) for name in CAMPAIGNS]
+        rows = [throughput(name, args.batches, log=log) for name in CAMPAIGNS]
         log(f"load average {os.getloadavg()[0]:.2f} at the end")
         if args.json:
             args.json.write_text(json.dumps(dict(load=load0, changes=diffs, throughput=rows), indent=1))

@@ -43,6 +43,10 @@ class Law:
 
     ``python``: a :class:`~suspension_sim.imported.CallableController`, whose ``law(t, y)`` gives
     ``u`` instead (``D`` then only carries the shape ``(nu, ny)``).
+    ``acc``: ``(ny, n_states)`` or None; ``y += acc dx/dt`` with ``dx/dt`` from MuJoCo's ``qacc`` at the
+    sample (measured accelerations; such a law runs on the numpy engine).
+    ``preview``: the rows of ``y`` that are the road ahead
+    (:class:`~suspension_sim.plants.outputs.Preview`), sampled from the road by the scenario.
     """
 
     M: np.ndarray
@@ -52,6 +56,8 @@ class Law:
     B: np.ndarray | None = None
     C: np.ndarray | None = None
     python: object | None = None
+    acc: np.ndarray | None = None
+    preview: tuple = ()
 
     @property
     def dynamic(self) -> bool:

@@ -21,8 +21,12 @@ In the loop a continuous controller is discretized at the control rate by
 a zero-order hold on ``y`` (exact for the sampled input the loop gives it);
 a discrete one must have ``dt`` equal to the control step.  A signal that
 depends on the command (``body_acc``) is sampled just before the new
-command, with the held one: the law carries that held command as one more
-state, so the loop stays a linear law.
+command, with the held one, from MuJoCo's accelerations (``qacc`` after
+``mj_forward`` at the sample), so it is the acceleration of the physics
+that runs, off-nominal and nonlinear; the pre-run check, which uses the
+linear plant, carries the held command as one more state of the law
+instead (:meth:`ImportedLaw.linear_law`).  The road ahead
+(``road_ahead_<d>``) is sampled from the scenario's road.
 """
 from __future__ import annotations
 
@@ -41,6 +45,7 @@ from .errors import SuspensionSimError
 from .files import write_text
 from .lti import zoh
 from .plants.base import Plant
+from .plants.outputs import PREVIEW, Preview, Signal
 
 FORMAT = "suspension_sim.lti_controller"
 FORMAT_VERSION = 1
@@ -321,7 +326,19 @@ class ImportedLaw:
         return self.controller.name
 
     def law(self, n_states: int, control_step: float):
+        """The loop's law: accelerations measured from MuJoCo, the road ahead from the road."""
         from .controllers import Law   # the loop's type; controllers registers this module's kinds
+
+        M, W, acc = loop_measurement(self.controller, self.plant)
+        Ad, Bd, Cd, Dd = discrete(self.controller, control_step)
+        s = self.controller.scale
+        return Law(M, W if np.any(W) else None, s * Dd, Ad, Bd, s * Cd, acc=acc,
+                   preview=previews(self.controller, self.plant))
+
+    def linear_law(self, n_states: int, control_step: float):
+        """The law on the linear plant (the pre-run check, :mod:`.linearity`): ``body_acc`` by its
+        linear map ``M x + W w + G u[k-1]``, the held command carried as one more state."""
+        from .controllers import Law
 
         M, W, G = measurement(self.controller, self.plant)
         Ad, Bd, Cd, Dd = discrete(self.controller, control_step)
@@ -338,19 +355,49 @@ class ImportedLaw:
 
 
 def measurement(c: LTIController, plant: Plant) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``(M, W, G)``: ``y = M x + W w + G u`` for the controller's inputs on ``plant``."""
+    """``(M, W, G)``: ``y = M x + W w + G u`` for the controller's inputs on ``plant``; a
+    ``road_ahead_<d>`` row is zero (the road ahead is no function of them: see :func:`previews`)."""
     known = plant.signals()
-    unknown = [s for s in c.inputs if s not in known]
+    unknown = [s for s in c.inputs if s not in known and plant.preview(s) is None]
     if unknown:
         raise SuspensionSimError(f"unknown signal {unknown[0]!r} for {plant.model}; measurable: "
-                                 f"{', '.join(known)}", file=_where(c), key="inputs")
+                                 f"{', '.join(known)}, {PREVIEW}_<metres>", file=_where(c), key="inputs")
     if tuple(c.outputs) != tuple(plant.actuators):
         raise SuspensionSimError(f"outputs {list(c.outputs)} must be {plant.model}'s actuators "
                                  f"{list(plant.actuators)}, in that order", file=_where(c), key="outputs")
-    rows = [known[s] for s in c.inputs]
+    nw, nu = plant.B1.shape[1], plant.B2.shape[1]
+    none = Signal("", "", np.zeros(plant.n_states), np.zeros(nw), np.zeros(nu))
+    rows = [known.get(s, none) for s in c.inputs]
     return (np.array([r.C for r in rows]).reshape(len(rows), plant.n_states),
-            np.array([r.Dw for r in rows]).reshape(len(rows), -1),
-            np.array([r.Du for r in rows]).reshape(len(rows), -1))
+            np.array([r.Dw for r in rows]).reshape(len(rows), nw),
+            np.array([r.Du for r in rows]).reshape(len(rows), nu))
+
+
+def loop_measurement(c, plant: Plant) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """``(M, W, acc)`` as the loop measures: ``y = M x + W w + acc dx/dt``, ``dx/dt`` from MuJoCo.
+
+    An acceleration (a signal with ``rate_of``) is the time derivative of a velocity, measured from
+    MuJoCo's ``qacc``: its row of ``M`` and ``W`` is zero and its row of ``acc`` is the velocity's
+    ``C``.  ``acc`` is None when nothing is measured that way.
+    """
+    M, W, _ = measurement(c, plant)
+    known = plant.signals()
+    acc = np.zeros_like(M)
+    for i, name in enumerate(c.inputs):
+        rate = known[name].rate_of if name in known else None
+        if rate is not None:
+            M[i], W[i], acc[i] = 0.0, 0.0, rate
+    return M, W, (acc if np.any(acc) else None)
+
+
+def previews(c, plant: Plant) -> tuple[Preview, ...]:
+    """The controller's ``road_ahead_<d>`` inputs: which row of ``y``, road column and distance."""
+    out = []
+    for i, name in enumerate(c.inputs):
+        found = None if name in plant.signals() else plant.preview(name)
+        if found is not None:
+            out.append(Preview(i, *found))
+    return tuple(out)
 
 
 def discrete(c: LTIController, control_step: float) -> tuple[np.ndarray, ...]:
@@ -378,7 +425,7 @@ def closed_loop_radius(c: LTIController, plant: Plant, control_step: float, lag:
     plant whose signal maps the loop measures through (the nominal one;
     default ``plant``).  Below 1: asymptotically stable.
     """
-    law = ImportedLaw(c, measured_on or plant).law(plant.n_states, control_step)
+    law = ImportedLaw(c, measured_on or plant).linear_law(plant.n_states, control_step)
     n, nu = plant.n_states, plant.B2.shape[1]
     A, B, Cx = plant.A, plant.B2, np.eye(n)
     if lag is not None:   # force f' = (u - f) / lag: one more state per actuator
@@ -503,12 +550,10 @@ class CallableLaw:
     def law(self, n_states: int, control_step: float):
         from .controllers import Law
 
-        M, W, G = measurement(self.controller, self.plant)
-        if np.any(G):
-            raise SuspensionSimError("a Python controller cannot measure body_acc yet (it depends on the "
-                                     "held command)", key="controller.inputs")
+        M, W, acc = loop_measurement(self.controller, self.plant)
         ny, nu = M.shape[0], len(self.controller.outputs)
-        return Law(M, W if np.any(W) else None, np.zeros((nu, ny)), python=self.controller)
+        return Law(M, W if np.any(W) else None, np.zeros((nu, ny)), python=self.controller, acc=acc,
+                   preview=previews(self.controller, self.plant))
 
 
 # ---------------------------------------------------------------- scenario [controller] kinds

@@ -37,7 +37,7 @@ def linear_response(cm: CompiledModel, controller: Controller, heights: np.ndarr
     """
     plant = get_model(cm.name).build(cm.values, cm.options.passive)
     Ad, B1d, B2d = discretize(plant, dt)
-    law = controller.law(plant.n_states, dt)
+    law = getattr(controller, "linear_law", controller.law)(plant.n_states, dt)   # accelerations by the linear map
     w = road_controls(cm, heights, dt)
     x = np.zeros((len(w) + 1, plant.n_states))
     u = np.zeros((len(w), B2d.shape[1]))

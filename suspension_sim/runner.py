@@ -284,7 +284,8 @@ def run_batch(models: list[CompiledModel], heights: np.ndarray, controller: Cont
               settings: LoopSettings, actuator: ActuatorSettings = ActuatorSettings(),
               labels: list[str] | None = None, initial_state: np.ndarray | None = None,
               progress=None, threads: int | None = None, engine: str = "auto", road=None,
-              on_chunk=None, chunk: float | None = None) -> Trajectories:
+              on_chunk=None, chunk: float | None = None,
+              preview: np.ndarray | None = None) -> Trajectories:
     """Run ``controller`` on every model of ``models`` over the road ``heights``.
 
     Parameters
@@ -322,6 +323,10 @@ def run_batch(models: list[CompiledModel], heights: np.ndarray, controller: Cont
         thread: the time it takes is the run's (a live view may pace the run with it).
     chunk : float, optional
         Simulated seconds between ``on_chunk`` calls (and progress reports); default 5% of the run.
+    preview : ndarray, optional
+        ``(N + 1, n_preview)``: the road ahead at the control samples, one column per
+        ``Law.preview`` entry (:func:`~suspension_sim.scenario.sample_preview`); needed when the
+        controller measures ``road_ahead_<d>``.
     """
     first = models[0]
     dt = settings.control_step
@@ -335,7 +340,7 @@ def run_batch(models: list[CompiledModel], heights: np.ndarray, controller: Cont
         raise ValueError(f"engine must be one of {ENGINES}, got {engine!r}")
     layout = _BatchModels(models)
     stage = ActuatorStage(actuator, first.actuators, layout.nsim, dt)
-    plan = _Plan(layout, first, heights, controller, settings, actuator, stage, N)
+    plan = _Plan(layout, first, heights, controller, settings, actuator, stage, N, preview)
     folds = plan.folds and not settings.delay and stage.max_step is None
     drive = tyres.drive(models, heights, road)
     use_c = folds and engine != "batch" and drive is None and not compiled.unavailable()
@@ -445,6 +450,7 @@ def _loop(sim, plan, rec, stage, settings, status, alive, N, nsub, report, every
     nq, nv = sim.qpos.shape[1], sim.qvel.shape[1]
     held = np.zeros((sim.nsim, len(sim.struts)))
     qpos, qvel, act, qpos_eq, ctrl = sim.qpos, sim.qvel, sim.act, sim.qpos_eq, sim.ctrl
+    qacc = sim.batch.bind("qacc") if plan.acc is not None else None
     all_alive, k = True, 0
     gate = _Gate(sim, settings)
     try:
@@ -462,8 +468,10 @@ def _loop(sim, plan, rec, stage, settings, status, alive, N, nsub, report, every
             if k == N:
                 break
             u = rec.command[k]
+            if qacc is not None and k >= plan.start:   # the accelerations now, with the held command
+                sim.batch.forward()
             if plan.dynamic_law and k >= plan.start:
-                plan.dynamic_command(k, s, u)
+                plan.dynamic_command(k, s, u, qacc)
             elif k >= plan.start:
                 if plan.shared:
                     np.matmul(s, plan.HT, out=u)
@@ -597,7 +605,7 @@ class _Plan:
     is ``u = H s + offset[k]``.  Fault schedules become per-step factors.
     """
 
-    def __init__(self, sim, first, heights, controller, settings, actuator, stage, N):
+    def __init__(self, sim, first, heights, controller, settings, actuator, stage, N, preview=None):
         dt = settings.control_step
         law = controller.law(sim.T.shape[1], dt)
         self.law = law
@@ -608,6 +616,15 @@ class _Plan:
         yoff = np.zeros((N, sim.nsim, law.n_measured))
         if law.W is not None:
             yoff += (heights[:N] @ law.W.T)[:, None, :]
+        if law.preview:
+            if preview is None or preview.shape != (N + 1, len(law.preview)):
+                raise SuspensionSimError("the controller measures the road ahead: run it through a scenario, "
+                                         "whose road gives it", key="controller.inputs")
+            for j, p in enumerate(law.preview):
+                yoff[:, :, p.row] += preview[:N, j, None]
+        # measured accelerations: y += acc_map qacc, (nsim, ny, nv), from MuJoCo at each sample
+        self.acc = None if law.acc is None else \
+            np.einsum("ij,kjl->kil", law.acc, sim.T)[:, :, sim.nq:sim.nq + sim.nv]
         std = np.atleast_1d(np.asarray(settings.noise, float))
         if np.any(std != 0):
             if std.size not in (1, law.n_measured):
@@ -619,7 +636,7 @@ class _Plan:
         self.H = np.einsum("ij,kjl->kil", law.D, self.G)
         self.HT = np.ascontiguousarray(self.H[0].T)
         self.offset = yoff @ law.D.T
-        self.dynamic_law = law.dynamic or law.python is not None
+        self.dynamic_law = law.dynamic or law.python is not None or self.acc is not None
         if law.dynamic:
             self.xi = np.zeros((sim.nsim, law.A.shape[0]))
         if law.python is not None:   # each simulation its own law (it may keep state)
@@ -655,12 +672,17 @@ class _Plan:
         c = self.base_ctrl + on * np.einsum("ksn,knc->ksc", u0, scaled)
         return np.ascontiguousarray(F), np.ascontiguousarray(c)
 
-    def dynamic_command(self, k: int, s: np.ndarray, u: np.ndarray) -> None:
-        """``y = G s + yoff``; ``u = C xi + D y``; ``xi <- A xi + B y``."""
+    def dynamic_command(self, k: int, s: np.ndarray, u: np.ndarray, qacc: np.ndarray | None = None) -> None:
+        """``y = G s + yoff (+ acc qacc)``; ``u = C xi + D y``; ``xi <- A xi + B y``."""
         law = self.law
         y = np.einsum("kij,kj->ki", self.G, s) + self.yoff[k]
+        if self.acc is not None:
+            y += np.einsum("kij,kj->ki", self.acc, qacc)
         if law.python is not None:
             self.python_command(k, y, u)
+            return
+        if not law.dynamic:   # a static law that measures accelerations
+            u[:] = y @ law.D.T
             return
         u[:] = self.xi @ law.C.T + y @ law.D.T
         self.xi = self.xi @ law.A.T + y @ law.B.T

@@ -282,6 +282,7 @@ class Run:
     controller: Controller
     artifact: Artifact | None
     step: StepChoice | None = None   # the physics step and why (build_run sets it)
+    preview: np.ndarray | None = None  # (samples + 1, n) the road ahead, where the controller measures it
 
     def simulate(self, progress=None, threads: int | None = None, engine: str = "auto",
                  samples: int | None = None, on_chunk=None, chunk: float | None = None) -> Trajectories:
@@ -293,7 +294,8 @@ class Run:
             replace(s.loop, duration=samples * s.loop.control_step)
         return run_batch(self.models, self.heights[:loop.samples + 1], self.controller, loop, s.actuator,
                          labels=self.labels, progress=progress, threads=threads, engine=engine, road=self.road,
-                         on_chunk=on_chunk, chunk=chunk)
+                         on_chunk=on_chunk, chunk=chunk,
+                         preview=None if self.preview is None else self.preview[:loop.samples + 1])
 
 
 def scenario_points(s: Scenario) -> list[tuple[str, dict[str, float]]]:
@@ -336,12 +338,14 @@ def build_run(s: Scenario, points: Sequence[tuple[str, Mapping[str, float]]] | N
     heights = sample_road(s.road, s.loop)
     check_road(heights, s.loop.control_step, s.file)
     controller, artifact = s.controller.build(models[0])
-    ny = controller.law(len(models[0].states), s.loop.control_step).n_measured
+    law = controller.law(len(models[0].states), s.loop.control_step)
+    ny = law.n_measured
     noise = np.atleast_1d(s.loop.noise)
     if noise.size not in (1, ny):
         raise SuspensionSimError(f"has {noise.size} values, the controller measures {ny} signals",
                                  file=s.file, key="controller.noise")
-    return Run(s, models, [label for label, _ in points], s.road, heights, controller, artifact, step)
+    preview = sample_preview(s.road, s.loop, law.preview, s.file) if law.preview else None
+    return Run(s, models, [label for label, _ in points], s.road, heights, controller, artifact, step, preview)
 
 
 def physics_step_for(s: Scenario, points: Sequence[tuple[str, Mapping[str, float]]],
@@ -386,6 +390,18 @@ def check_road(heights: np.ndarray, dt: float, file: str | None = None) -> None:
 def sample_road(road: Road, loop: LoopSettings) -> np.ndarray:
     """The road's heights at the loop's control instants ``0, dt, ..., N dt``."""
     return np.asarray(road.heights(np.arange(loop.samples + 1) * loop.control_step), float)
+
+
+def sample_preview(road: Road, loop: LoopSettings, previews, file: str | None = None) -> np.ndarray:
+    """The road ahead at the control instants: column ``j`` is road column ``previews[j].column``
+    ``previews[j].distance`` metres ahead, i.e. ``distance / speed`` seconds later at the road's speed."""
+    speed = getattr(road, "speed", None)
+    if not speed:
+        raise SuspensionSimError(f"the controller measures the road ahead, and a {road.describe().get('kind')!r} "
+                                 f"road has no speed: give the road a speed (a bump, ISO 8608, or a step "
+                                 f"with delay_rear = true and speed)", file=file, key="controller.inputs")
+    t = np.arange(loop.samples + 1) * loop.control_step
+    return np.column_stack([np.asarray(road.heights(t + p.distance / speed), float)[:, p.column] for p in previews])
 
 
 def run(s: Scenario, progress=None) -> tuple[Run, Trajectories]:

@@ -7,7 +7,7 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from ..errors import SuspensionSimError
-from .outputs import Signal, state_signals
+from .outputs import Signal, parse_preview, state_signals
 
 
 @dataclass(frozen=True)
@@ -60,6 +60,16 @@ class Plant:
         states = state_signals(self.states, self.units, self.B1.shape[1], self.B2.shape[1])
         return {s.name: s for s in (*states, *self.outputs)}
 
+    @property
+    def corners(self) -> tuple[str, ...]:
+        """The corner of each road column (disturbance ``w_<corner>``; ``""`` for a one-wheel model)."""
+        return tuple(d[2:] if d.startswith("w_") else "" for d in self.disturbances)
+
+    def preview(self, name: str) -> tuple[int, float] | None:
+        """``(road column, distance in m)`` of a ``road_ahead_<d>[_<corner>]`` signal name, else None
+        (see :mod:`suspension_sim.plants.outputs`)."""
+        return parse_preview(name, self.corners)
+
     def to_statespace(self, outputs: Sequence[str] | None = None):
         """This plant as a ``control.StateSpace`` with inputs ``[w; u]`` and named outputs.
 
@@ -73,6 +83,10 @@ class Plant:
 
         known = self.signals()
         outputs = list(self.states if outputs is None else outputs)
+        ahead = [o for o in outputs if o not in known and self.preview(o) is not None]
+        if ahead:
+            raise SuspensionSimError(f"{ahead[0]!r} is the road ahead, not an output of the plant: a preview "
+                                     f"design models its delay (distance / speed) itself")
         unknown = [o for o in outputs if o not in known]
         if unknown:
             raise SuspensionSimError(f"unknown signal {unknown[0]!r}; known: {', '.join(known)}")

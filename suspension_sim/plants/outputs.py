@@ -16,22 +16,39 @@ signal                    unit   meaning and sign
 ``body_vel``              m/s    vertical velocity of the body above the corner
                                  (positive: up)
 ``body_acc``              m/s^2  vertical acceleration of the body above the
-                                 corner (positive: up); it depends on the
-                                 command, so the loop samples it just before the
-                                 new command (with the held one)
+                                 corner (positive: up), measured from MuJoCo's
+                                 ``qacc`` (so off-nominal points, lift-off, bump
+                                 stops, limits and lag are in it); it depends
+                                 on the command, so the loop samples it just
+                                 before the new command, with the held one
 ``wheel_vel``             m/s    vertical velocity of the wheel (positive: up)
 ``tyre_deflection``       m      tyre compression from its static value
                                  (positive: compressed)
 ``road``                  m      road height under the wheel (multi-body models,
                                  whose disturbance is the road height)
+``road_ahead_<d>``        m      preview: the road height ``d`` metres ahead of
+                                 the wheel (``d`` a decimal number of metres,
+                                 e.g. ``road_ahead_1.5``; per corner
+                                 ``road_ahead_1.5_de``), i.e. the height the
+                                 wheel meets ``d / speed`` seconds later at the
+                                 road's ``speed`` (positive: up); every model
 ========================  =====  ================================================
+
+``road_ahead_<d>`` is not a function of the plant's state and inputs (it is the
+disturbance ahead of time), so :meth:`Plant.to_statespace` does not export
+it: a preview design models the delay ``d / speed`` itself.  The loop samples
+it from the scenario's road (:func:`suspension_sim.scenario.build_run`); a road
+without a speed (a step without ``speed``, the square road, a CSV road) cannot
+be previewed.
 
 The command ``u`` is the strut force (N) on top of the static load, positive
 pushing the body up and the wheel down.
 """
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
+from typing import Sequence
 
 import numpy as np
 
@@ -41,13 +58,18 @@ UNITS = {"travel": "m", "body_vel": "m/s", "body_acc": "m/s^2", "wheel_vel": "m/
 
 @dataclass(frozen=True)
 class Signal:
-    """``y = C x + Dw w + Du u`` (rows over the plant's states, disturbances, actuators)."""
+    """``y = C x + Dw w + Du u`` (rows over the plant's states, disturbances, actuators).
+
+    ``rate_of``: for an acceleration, the ``C`` row of the velocity it is the time derivative of
+    (``y = rate_of . dx/dt``); the loop measures it from MuJoCo's ``qacc`` instead of this linear map.
+    """
 
     name: str
     unit: str
     C: np.ndarray
     Dw: np.ndarray
     Du: np.ndarray
+    rate_of: np.ndarray | None = None
 
     @property
     def feedthrough(self) -> bool:
@@ -72,13 +94,38 @@ def corner_signals(corners, corner_names, A, B1, B2, disturbances_are_heights: b
         road[i] = 1.0
         rows = [("travel", pos(g - e), zero_w, zero_u),
                 ("body_vel", vel(g), zero_w, zero_u),
-                ("body_acc", g @ A[n:], g @ B1[n:], g @ B2[n:]),
+                ("body_acc", g @ A[n:], g @ B1[n:], g @ B2[n:], vel(g)),
                 ("wheel_vel", vel(e), zero_w, zero_u),
                 ("tyre_deflection", -pos(e), road, zero_u)]
         if disturbances_are_heights:
             rows.append(("road", np.zeros(2 * n), road, zero_u))
-        out += [Signal(name + suffix, UNITS[name], C, Dw, Du) for name, C, Dw, Du in rows]
+        out += [Signal(name + suffix, UNITS[name], *row) for name, *row in rows]
     return out
+
+
+PREVIEW = "road_ahead"
+_PREVIEW = re.compile(r"road_ahead_([0-9]+(?:\.[0-9]+)?)(?:_([a-z]+))?")
+
+
+@dataclass(frozen=True)
+class Preview:
+    """A ``road_ahead_<d>`` signal: row ``row`` of ``y`` is road column ``column`` at ``distance`` m ahead."""
+
+    row: int
+    column: int
+    distance: float
+
+
+def parse_preview(name: str, corners: Sequence[str]) -> tuple[int, float] | None:
+    """``(corner index, distance)`` of a ``road_ahead_<d>[_<corner>]`` name for a model whose road
+    columns are the wheels ``corners`` (``("",)`` for one wheel), or None if it is not one."""
+    match = _PREVIEW.fullmatch(name)
+    if match is None:
+        return None
+    corner = match.group(2) or ""
+    if corner not in corners:
+        return None
+    return corners.index(corner), float(match.group(1))
 
 
 def state_signals(states, units, nw: int, nu: int):

@@ -52,7 +52,7 @@ def _signals(A, B1, B2) -> tuple[Signal, ...]:
     e = np.eye(4)
     w0, u0 = np.zeros(1), np.zeros(1)
     return (Signal("travel", "m", e[0], w0, u0), Signal("body_vel", "m/s", e[1], w0, u0),
-            Signal("body_acc", "m/s^2", A[1], B1[1], B2[1]), Signal("wheel_vel", "m/s", e[3], w0, u0),
+            Signal("body_acc", "m/s^2", A[1], B1[1], B2[1], rate_of=e[1]), Signal("wheel_vel", "m/s", e[3], w0, u0),
             Signal("tyre_deflection", "m", -e[2], w0, u0))
 
 
