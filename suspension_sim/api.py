@@ -47,23 +47,93 @@ def _shipped(path: str | Path, kinds: tuple[str, ...]) -> Path:
 
 
 def load_scenario(path: str | Path) -> "Scenario":
-    """A scenario file, or the name of a shipped one (``"bench_sof_15s"``), parsed and checked."""
+    """A scenario file, or the name of a shipped one, parsed and checked (nothing is compiled).
+
+    Parameters
+    ----------
+    path : str or Path
+        A scenario TOML file, or the name of a shipped scenario (``"bench_sof_15s"``,
+        ``"quarter_step_lqr_20"``; see ``scenarios/``).
+
+    Returns
+    -------
+    Scenario
+        Every key checked (:mod:`suspension_sim.scenario` documents them).
+
+    Raises
+    ------
+    SuspensionSimError
+        A missing file, an unknown key or a bad value, naming the file and key.
+
+    Examples
+    --------
+    >>> s = api.load_scenario("quarter_step_lqr_20")
+    >>> s.model, s.loop.duration
+    ('thesis-quarter', 2.0)
+    """
     from .scenario import load_scenario as load
 
     return load(_shipped(path, ("scenarios",)))
 
 
 def plant(model: str, parameters: dict[str, float] | None = None, passive: bool = False) -> "Plant":
-    """The linear plant of ``model`` (``"thesis-quarter"``, ...): ``plant(...).to_statespace(names)``
-    exports it to python-control with the signal names the loop measures."""
+    """The linear plant of ``model`` at nominal values with ``parameters`` applied.
+
+    Parameters
+    ----------
+    model : str
+        ``"thesis-quarter"``, ``"thesis-half"``, ``"thesis-full"`` or ``"quanser-bench"``.
+    parameters : dict of str to float, optional
+        Overrides of the nominal values (``suspension_sim.parameters`` lists them).
+    passive : bool
+        Thesis models: with the passive springs and dampers.
+
+    Returns
+    -------
+    Plant
+        ``dx/dt = A x + B1 w + B2 u``; ``.signals()`` lists what the loop can measure and
+        ``.to_statespace(names)`` exports it to python-control with those names.
+
+    Raises
+    ------
+    SuspensionSimError
+        An unknown model or parameter, or a bad value.
+
+    Examples
+    --------
+    >>> p = api.plant("thesis-quarter", {"M_c": 300.0})
+    >>> p.A.shape, p.states
+    ((4, 4), ('y_s', 'y_c', 'dy_s', 'dy_c'))
+    """
     from .plants import build_plant
 
     return build_plant(model, parameters, passive)
 
 
 def synthesize(spec: str | Path) -> "Artifact":
-    """Synthesize and verify a design spec (a file or a shipped spec's name); the artifact is not saved
-    (``artifact.save(path)`` does)."""
+    """Synthesize and verify a design spec; the artifact is not saved (``artifact.save(path)`` does).
+
+    Parameters
+    ----------
+    spec : str or Path
+        A spec TOML file, or the name of a shipped one (``"thesis_quarter_lqr"``; see ``controllers/``).
+
+    Returns
+    -------
+    Artifact
+        The gain, the bound and the independent verification (eigenvalues, true norms, residuals).
+
+    Raises
+    ------
+    SuspensionSimError
+        A bad spec, or a design the solver cannot make.
+
+    Examples
+    --------
+    >>> art = api.synthesize("thesis_quarter_lqr")          # doctest: +SKIP
+    >>> art.gain.shape                                       # doctest: +SKIP
+    (1, 4)
+    """
     from .design import run_design
     from .spec import load_spec
 
@@ -72,8 +142,41 @@ def synthesize(spec: str | Path) -> "Artifact":
 
 def lti(system, inputs: Sequence[str] | None = None, outputs: Sequence[str] | None = None, unit: str = "N",
         sign: int = 1, name: str = "lti") -> "LTIController":
-    """A controller designed elsewhere: a python-control ``StateSpace``/``TransferFunction``, or a file
-    (``.npz``, ``.mat``, ``.json`` from ``suspension-sim import``)."""
+    """A controller designed elsewhere, as the loop runs it.
+
+    Parameters
+    ----------
+    system : control.StateSpace, control.TransferFunction, str or Path
+        A python-control system (continuous, or discrete with a numeric ``dt``), or a file:
+        ``.npz``/``.mat`` with ``A, B, C, D`` (and ``dt``, ``inputs``, ``outputs``, ``unit``, ``sign``),
+        or the ``.json`` that ``suspension-sim import`` writes.
+    inputs, outputs : sequence of str, optional
+        The measured signal names (``api.plant(model).signals()``, ``road_ahead_<d>``) and the
+        model's actuators; default the system's own signal labels.  Ignored for a file.
+    unit : {"N", "kN"}
+        The command's unit.
+    sign : {1, -1}
+        1 if a positive command pushes the body up and the wheel down, -1 if it pulls.
+    name : str
+
+    Returns
+    -------
+    LTIController
+        Checked: shapes, finite entries, unit, sign, distinct inputs.
+
+    Raises
+    ------
+    SuspensionSimError
+        A wrong shape, a non-finite entry, a missing or unknown unit or sign, an unreadable file.
+
+    Examples
+    --------
+    >>> import control, numpy as np
+    >>> K = control.ss([], [], [], [[-2066.2, -77.6]], inputs=["x1", "x2"], outputs=["F_c"])
+    >>> c = api.lti(K, unit="N", sign=1)
+    >>> c.inputs, c.n_states
+    (('x1', 'x2'), 0)
+    """
     from . import imported
 
     if isinstance(system, (str, Path)):
@@ -84,9 +187,42 @@ def lti(system, inputs: Sequence[str] | None = None, outputs: Sequence[str] | No
 def python_controller(factory: Callable[[], Callable[[float, np.ndarray], np.ndarray]], inputs: Sequence[str],
                       outputs: Sequence[str], unit: str = "N", sign: int = 1, name: str = "callable",
                       target: str | None = None) -> "CallableController":
-    """``u = law(t, y)`` in Python: ``factory()`` gives each simulation its own ``law``.  It runs on the
-    numpy engine (slower than a linear law).  ``target`` (``"module:attribute"`` naming ``factory``)
-    lets ``replay`` rebuild it; without one, a log of the run cannot be replayed."""
+    """A controller written in Python, ``u = law(t, y)``.
+
+    It runs on the numpy engine, one call per simulation and control sample: slower than a linear law.
+
+    Parameters
+    ----------
+    factory : callable
+        ``factory()`` returns a new ``law(t, y) -> u`` for each simulation (a law may keep state).
+    inputs : sequence of str
+        The measured signal names, the order of ``y``.
+    outputs : sequence of str
+        The model's actuators, the order of ``u``.
+    unit : {"N", "kN"}
+    sign : {1, -1}
+        1 if a positive command pushes the body up and the wheel down.
+    name : str
+    target : str, optional
+        ``"module:attribute"`` naming ``factory``: ``replay`` imports it again (and refuses a changed
+        module); without one, a log of the run cannot be replayed.
+
+    Returns
+    -------
+    CallableController
+
+    Raises
+    ------
+    SuspensionSimError
+        A factory that is not callable, an unknown unit or sign, no inputs or outputs.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> c = api.python_controller(lambda: (lambda t, y: np.array([-2066.2 * y[0]])), ["x1"], ["F_c"])
+    >>> c.scale
+    1.0
+    """
     from .imported import CallableController
 
     return CallableController(factory, tuple(inputs), tuple(outputs), unit, sign, name, target)
@@ -95,10 +231,32 @@ def python_controller(factory: Callable[[], Callable[[float, np.ndarray], np.nda
 def build(scenario: "str | Path | Scenario", controller: Any = None) -> "Run":
     """The scenario made concrete (models per simulation, road, controller), ready to :meth:`~Run.simulate`.
 
-    ``controller`` replaces the scenario's: an :class:`~suspension_sim.imported.LTIController`, a
-    python-control system (its signal labels name what it measures and commands), a
-    :class:`~suspension_sim.imported.CallableController` or a synthesized
-    :class:`~suspension_sim.artifact.Artifact`.
+    Parameters
+    ----------
+    scenario : str, Path or Scenario
+        A scenario file, a shipped scenario's name, or a parsed :class:`Scenario`.
+    controller : optional
+        Replaces the scenario's: an :class:`~suspension_sim.imported.LTIController`, a
+        :class:`~suspension_sim.imported.CallableController` or a synthesized
+        :class:`~suspension_sim.artifact.Artifact`.
+
+    Returns
+    -------
+    Run
+        One compiled model per simulation (nominal and the polytope's vertices) at the physics step
+        ``Run.step`` chose, the road's heights, the controller.
+
+    Raises
+    ------
+    SuspensionSimError
+        A bad scenario or controller (a python-control system without its unit and sign, a
+        controller for another model, a signal the model cannot measure).
+
+    Examples
+    --------
+    >>> r = api.build("quarter_step_lqr_20")                 # doctest: +SKIP
+    >>> len(r.models), r.step.step                           # doctest: +SKIP
+    (9, 0.001)
     """
     from .scenario import build_run
 
@@ -149,7 +307,40 @@ class Result:
 
 def run(scenario: "str | Path | Scenario", controller: Any = None, log: str | Path | None = None,
         engine: str = "auto", progress: Callable[[float], None] | None = None) -> Result:
-    """Build and simulate ``scenario`` (every simulation of its sweep); write its MCAP log to ``log`` if given."""
+    """Build and simulate ``scenario`` (every simulation of its sweep); write its MCAP log to ``log`` if given.
+
+    An imported LTI controller's linear closed loop is checked at every simulation's point first; an
+    unstable one is a warning.
+
+    Parameters
+    ----------
+    scenario : str, Path or Scenario
+        As for :func:`build`.
+    controller : optional
+        As for :func:`build`.
+    log : str or Path, optional
+        Write the run's MCAP log here.
+    engine : {"auto", "compiled", "batch"}
+        Who steps the simulations (:func:`~suspension_sim.runner.run_batch`).
+    progress : callable, optional
+        ``progress(fraction)``, about every 5% of the run.
+
+    Returns
+    -------
+    Result
+        The run, its trajectories, one metrics row per simulation, the log's path, and the imported
+        controller's spectral radii.
+
+    Raises
+    ------
+    SuspensionSimError
+        As :func:`build`; ``engine="compiled"`` for a law the C loop cannot run.
+
+    Examples
+    --------
+    >>> res = api.run("quarter_step_lqr_20", log="q.mcap")   # doctest: +SKIP
+    >>> res.metrics[0].peak_body_acceleration                # doctest: +SKIP
+    """
     from . import metrics
     from .log import write_run
     from .model import probes
@@ -172,17 +363,60 @@ def run(scenario: "str | Path | Scenario", controller: Any = None, log: str | Pa
 
 
 def read_log(path: str | Path) -> "Log":
-    """A run log read back: trajectories as numpy arrays (``log.trajectories.x``, ``.command``, ...),
-    metadata, attachments, events."""
+    """A run log read back into numpy arrays.
+
+    Parameters
+    ----------
+    path : str or Path
+        An MCAP run log (format 1 or 2).
+
+    Returns
+    -------
+    Log
+        ``log.trajectories`` (``.x``, ``.qpos``, ``.command``, ``.strut_force``, ... as
+        ``(simulation, sample, column)`` arrays), ``.metadata``, ``.attachments``, ``.events``.
+
+    Raises
+    ------
+    SuspensionSimError
+        A file that is not a readable run log.
+
+    Examples
+    --------
+    >>> log = api.read_log("q.mcap")                         # doctest: +SKIP
+    >>> log.trajectories.x.shape                             # doctest: +SKIP
+    (9, 2001, 4)
+    """
     from .log import read_log as read
 
     return read(path)
 
 
 def log_frame(path: str | Path):
-    """A run log as a pandas ``DataFrame`` in long form: one row per simulation and control sample,
-    columns ``simulation``, ``t``, the plant states, ``command_<actuator>``, ``strut_force_<actuator>``,
-    ``tyre_force_<corner>`` and ``road_<disturbance>``.  Needs pandas (``pip install suspension-sim[pandas]``)."""
+    """A run log as a pandas ``DataFrame`` in long form.
+
+    Parameters
+    ----------
+    path : str or Path
+        An MCAP run log.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per simulation and control sample; columns ``simulation``, ``t``, the plant states,
+        ``command_<actuator>``, ``strut_force_<actuator>``, ``tyre_force_<corner>`` and
+        ``road_<disturbance>``.
+
+    Raises
+    ------
+    SuspensionSimError
+        Without pandas (``pip install 'suspension-sim[pandas]'``), or for an unreadable log.
+
+    Examples
+    --------
+    >>> df = api.log_frame("q.mcap")                         # doctest: +SKIP
+    >>> df.groupby("simulation")["y_c"].max()                # doctest: +SKIP
+    """
     try:
         import pandas as pd
     except ImportError:
@@ -215,7 +449,35 @@ def _names(log: "Log") -> tuple[list[str], list[str], list[str]]:
 
 def run_campaign(path: str | Path, output: str | Path, workers: int | None = None, engine: str = "auto",
                  plots: bool = True):
-    """Run a campaign file (or a shipped campaign's name) into ``output``; resumes a partial one there."""
+    """Run a campaign into ``output``; resumes a partial one there.
+
+    Parameters
+    ----------
+    path : str or Path
+        A campaign TOML file, or the name of a shipped one (``"quarter_beyond_polytope"``).
+    output : str or Path
+        The directory of its results (``results.csv``, summaries, plots, worst-run logs).
+    workers : int, optional
+        Local worker processes; default one per CPU.
+    engine : {"auto", "compiled", "batch"}
+    plots : bool
+        Draw the plots.
+
+    Returns
+    -------
+    Outcome
+        The directory, every results row, how many simulations ran now and were found finished, the
+        per-controller summaries, the seconds it took and the worst-run logs.
+
+    Raises
+    ------
+    SuspensionSimError
+        A bad campaign file, or results in ``output`` from another campaign.
+
+    Examples
+    --------
+    >>> api.run_campaign("quarter_beyond_polytope", "out/qbp", workers=2)   # doctest: +SKIP
+    """
     from .campaign import load_campaign, run_campaign as run_it
 
     out = Path(output)

@@ -145,10 +145,34 @@ def from_control(sys, inputs: Sequence[str] | None = None, outputs: Sequence[str
                  unit: str = "N", sign: int = 1, name: str = "lti") -> LTIController:
     """An :class:`LTIController` from a python-control ``StateSpace`` or ``TransferFunction``.
 
-    ``inputs``/``outputs`` default to the system's own signal labels, so a
-    controller designed on :meth:`Plant.to_statespace` keeps its names.
-    A discrete system (``sys.dt`` a number) keeps its sample time; ``dt=True``
-    (unspecified) is an error.
+    Parameters
+    ----------
+    sys : control.StateSpace or control.TransferFunction
+        Continuous, or discrete with a numeric sample time (kept as ``dt``).
+    inputs, outputs : sequence of str, optional
+        Measured signal names and the model's actuators; default the system's own signal labels, so
+        a controller designed on :meth:`Plant.to_statespace` keeps its names.
+    unit : {"N", "kN"}
+    sign : {1, -1}
+        1 if a positive command pushes the body up and the wheel down.
+    name : str
+
+    Returns
+    -------
+    LTIController
+
+    Raises
+    ------
+    SuspensionSimError
+        ``dt=True`` (a discrete system without a sample time), or what :class:`LTIController` checks.
+
+    Examples
+    --------
+    >>> import control
+    >>> K = control.tf([-500.0], [0.01, 1.0], inputs="travel", outputs="u")
+    >>> c = from_control(K, unit="N", sign=1)
+    >>> c.n_states, c.dt, c.inputs
+    (1, None, ('travel',))
     """
     import control
 
@@ -164,7 +188,33 @@ def from_control(sys, inputs: Sequence[str] | None = None, outputs: Sequence[str
 
 
 def load(path: str | Path, name: str | None = None) -> LTIController:
-    """Read an imported controller from ``.json`` (see :func:`save`), ``.npz`` or ``.mat``."""
+    """Read an imported controller from ``.json`` (see :func:`save`), ``.npz`` or ``.mat``.
+
+    Parameters
+    ----------
+    path : str or Path
+        ``.npz``/``.mat`` with ``A, B, C, D`` (a static gain needs ``D`` only), ``dt`` (absent or 0:
+        continuous), ``inputs``, ``outputs``, ``unit`` and ``sign``; or the ``.json`` of :func:`save`.
+    name : str, optional
+        Default the file's ``name``, else its stem.
+
+    Returns
+    -------
+    LTIController
+        With ``source``: the file's kind, path and SHA-256 (a ``.json`` keeps the original's).
+
+    Raises
+    ------
+    SuspensionSimError
+        A missing or unreadable file, an unknown type or key, a missing ``unit``/``sign``/``D``, a
+        wrong shape or a non-finite entry; one line naming the file and key.
+
+    Examples
+    --------
+    >>> c = load("controller.mat")                # doctest: +SKIP
+    >>> c.source["kind"], len(c.source["sha256"])  # doctest: +SKIP
+    ('mat', 64)
+    """
     path = Path(path)
     readers = {".json": _read_json, ".npz": _read_npz, ".mat": _read_mat}
     if path.suffix not in readers:
@@ -184,7 +234,28 @@ def load(path: str | Path, name: str | None = None) -> LTIController:
 
 
 def save(controller: LTIController, path: str | Path) -> Path:
-    """Write the checked JSON artifact atomically (a temporary file renamed into place)."""
+    """Write the checked JSON artifact atomically (a temporary file renamed into place).
+
+    Parameters
+    ----------
+    controller : LTIController
+    path : str or Path
+
+    Returns
+    -------
+    Path
+        Where it was written; :func:`load` reads it back equal, with the original source.
+
+    Raises
+    ------
+    OSError
+        The directory cannot be written.
+
+    Examples
+    --------
+    >>> save(load("controller.mat"), "controller.json")   # doctest: +SKIP
+    PosixPath('controller.json')
+    """
     path = Path(path)
     body = controller.to_json()
     body["source"] = {k: v for k, v in body["source"].items() if k != "artifact"}
@@ -355,8 +426,34 @@ class ImportedLaw:
 
 
 def measurement(c: LTIController, plant: Plant) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``(M, W, G)``: ``y = M x + W w + G u`` for the controller's inputs on ``plant``; a
-    ``road_ahead_<d>`` row is zero (the road ahead is no function of them: see :func:`previews`)."""
+    """The linear maps of the controller's measured signals on ``plant``.
+
+    Parameters
+    ----------
+    c : LTIController or CallableController
+        Its ``inputs`` name the signals, its ``outputs`` must be the plant's actuators in order.
+    plant : Plant
+
+    Returns
+    -------
+    M, W, G : ndarray
+        ``y = M x + W w + G u``; a ``road_ahead_<d>`` row is zero (the road ahead is no function of
+        them: see :func:`previews`).
+
+    Raises
+    ------
+    SuspensionSimError
+        An unknown signal name, or outputs that are not the plant's actuators.
+
+    Examples
+    --------
+    >>> from suspension_sim.plants import build_plant
+    >>> c = from_control(__import__("control").ss([], [], [], [[1.0, 0.0]], inputs=["travel", "road_ahead_1"],
+    ...                  outputs=["u"]), unit="N", sign=1)
+    >>> M, W, G = measurement(c, build_plant("thesis-quarter"))
+    >>> M.tolist(), G.tolist()
+    ([[-1.0, 1.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0]], [[0.0], [0.0]])
+    """
     known = plant.signals()
     unknown = [s for s in c.inputs if s not in known and plant.preview(s) is None]
     if unknown:
@@ -374,11 +471,36 @@ def measurement(c: LTIController, plant: Plant) -> tuple[np.ndarray, np.ndarray,
 
 
 def loop_measurement(c, plant: Plant) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-    """``(M, W, acc)`` as the loop measures: ``y = M x + W w + acc dx/dt``, ``dx/dt`` from MuJoCo.
+    """The maps of the controller's signals as the loop measures them, accelerations from MuJoCo.
 
     An acceleration (a signal with ``rate_of``) is the time derivative of a velocity, measured from
-    MuJoCo's ``qacc``: its row of ``M`` and ``W`` is zero and its row of ``acc`` is the velocity's
-    ``C``.  ``acc`` is None when nothing is measured that way.
+    MuJoCo's ``qacc``: its row of ``M`` and ``W`` is zero and its row of ``acc`` is the velocity's ``C``.
+
+    Parameters
+    ----------
+    c : LTIController or CallableController
+    plant : Plant
+
+    Returns
+    -------
+    M, W : ndarray
+        ``y = M x + W w + acc dx/dt``.
+    acc : ndarray or None
+        None when nothing is measured from ``qacc``.
+
+    Raises
+    ------
+    SuspensionSimError
+        As :func:`measurement`.
+
+    Examples
+    --------
+    >>> from suspension_sim.plants import build_plant
+    >>> c = from_control(__import__("control").ss([], [], [], [[1.0]], inputs=["body_acc"], outputs=["u"]),
+    ...                  unit="N", sign=1)
+    >>> M, W, acc = loop_measurement(c, build_plant("thesis-quarter"))
+    >>> M.tolist(), acc.tolist()
+    ([[0.0, 0.0, 0.0, 0.0]], [[0.0, 0.0, 0.0, 1.0]])
     """
     M, W, _ = measurement(c, plant)
     known = plant.signals()
@@ -391,7 +513,26 @@ def loop_measurement(c, plant: Plant) -> tuple[np.ndarray, np.ndarray, np.ndarra
 
 
 def previews(c, plant: Plant) -> tuple[Preview, ...]:
-    """The controller's ``road_ahead_<d>`` inputs: which row of ``y``, road column and distance."""
+    """The controller's ``road_ahead_<d>`` inputs.
+
+    Parameters
+    ----------
+    c : LTIController or CallableController
+    plant : Plant
+
+    Returns
+    -------
+    tuple of Preview
+        For each: the row of ``y``, the road column (the plant's disturbance) and the distance (m).
+
+    Examples
+    --------
+    >>> from suspension_sim.plants import build_plant
+    >>> c = from_control(__import__("control").ss([], [], [], [[1.0, 0.5]], inputs=["travel", "road_ahead_2"],
+    ...                  outputs=["u"]), unit="N", sign=1)
+    >>> previews(c, build_plant("thesis-quarter"))
+    (Preview(row=1, column=0, distance=2.0),)
+    """
     out = []
     for i, name in enumerate(c.inputs):
         found = None if name in plant.signals() else plant.preview(name)
@@ -401,7 +542,32 @@ def previews(c, plant: Plant) -> tuple[Preview, ...]:
 
 
 def discrete(c: LTIController, control_step: float) -> tuple[np.ndarray, ...]:
-    """The controller at the control rate: ZOH of a continuous one, or a discrete one as it is."""
+    """The controller at the control rate: ZOH of a continuous one, or a discrete one as it is.
+
+    Parameters
+    ----------
+    c : LTIController
+    control_step : float
+        Seconds.
+
+    Returns
+    -------
+    A, B, C, D : ndarray
+        ``xi[k+1] = A xi[k] + B y[k]``, ``u[k] = C xi[k] + D y[k]``, in the controller's own unit.
+
+    Raises
+    ------
+    SuspensionSimError
+        A discrete controller whose sample time is not the control step.
+
+    Examples
+    --------
+    >>> import control
+    >>> c = from_control(control.tf([1.0], [1.0, 1.0], inputs="travel", outputs="u"), unit="N", sign=1)
+    >>> A, B, C, D = discrete(c, 1e-3)
+    >>> round(float(A[0, 0]), 9)
+    0.9990005
+    """
     if c.dt is None:
         if c.n_states == 0:
             return c.A, c.B, c.C, c.D
@@ -420,10 +586,40 @@ def closed_loop_radius(c: LTIController, plant: Plant, control_step: float, lag:
 
     The plant, with the actuators' first-order ``lag`` (s) where the physics
     has one, is discretized by ZOH at the control step; the controller is
-    as the loop runs it (:meth:`ImportedLaw.law`), its command applied at
-    the sample or, with ``delay``, one sample late.  ``measured_on`` is the
-    plant whose signal maps the loop measures through (the nominal one;
-    default ``plant``).  Below 1: asymptotically stable.
+    as the loop runs it on the linear plant (:meth:`ImportedLaw.linear_law`),
+    its command applied at the sample or, with ``delay``, one sample late.
+
+    Parameters
+    ----------
+    c : LTIController
+    plant : Plant
+        The plant at the point checked.
+    control_step : float
+    lag : float, optional
+        The actuators' first-order lag (s).
+    delay : bool
+        The command one control sample late.
+    measured_on : Plant, optional
+        The plant whose signal maps the controller's measurement uses (the nominal one); default ``plant``.
+
+    Returns
+    -------
+    float
+        Below 1: asymptotically stable.
+
+    Raises
+    ------
+    SuspensionSimError
+        As :func:`measurement` and :func:`discrete`.
+
+    Examples
+    --------
+    >>> import control
+    >>> from suspension_sim.plants import build_plant
+    >>> skyhook = from_control(control.ss([], [], [], [[-2000.0]], inputs=["body_vel"], outputs=["u"]),
+    ...                        unit="N", sign=1)
+    >>> closed_loop_radius(skyhook, build_plant("thesis-quarter", passive=True), 1e-3) < 1
+    True
     """
     law = ImportedLaw(c, measured_on or plant).linear_law(plant.n_states, control_step)
     n, nu = plant.n_states, plant.B2.shape[1]
@@ -449,8 +645,32 @@ def closed_loop_radius(c: LTIController, plant: Plant, control_step: float, lag:
 
 
 def vertex_radii(law: ImportedLaw, models, control_step: float, delay: bool = False) -> list[float]:
-    """:func:`closed_loop_radius` at every simulation's parameter point: each model's own linear
-    plant, measured through the loop's (nominal) signal maps."""
+    """:func:`closed_loop_radius` at every simulation's parameter point.
+
+    Parameters
+    ----------
+    law : ImportedLaw
+        The controller wired to the nominal plant (whose signal maps it measures through).
+    models : sequence of CompiledModel
+        One per simulation; each gives its own linear plant and actuator lag.
+    control_step : float
+    delay : bool
+
+    Returns
+    -------
+    list of float
+        One spectral radius per model.
+
+    Raises
+    ------
+    SuspensionSimError
+        As :func:`closed_loop_radius`.
+
+    Examples
+    --------
+    >>> r = api.build("quarter_step_lqr_20", controller=skyhook)                  # doctest: +SKIP
+    >>> vertex_radii(r.controller, r.models, 1e-3)                               # doctest: +SKIP
+    """
     from .plants import build_plant
 
     out = []
@@ -518,7 +738,28 @@ class CallableController:
 
 
 def resolve_target(target: str) -> Callable[[], Law_]:
-    """The factory ``"package.module:attribute"`` names (imported now)."""
+    """The factory ``"package.module:attribute"`` names, imported now.
+
+    Parameters
+    ----------
+    target : str
+        ``"module:attribute"``; the attribute may be dotted (``"pkg.mod:Class.factory"``).
+
+    Returns
+    -------
+    callable
+        The object named, which must be callable.
+
+    Raises
+    ------
+    SuspensionSimError
+        A malformed target, a module that does not import, a missing or non-callable attribute.
+
+    Examples
+    --------
+    >>> resolve_target("math:hypot")(3.0, 4.0)
+    5.0
+    """
     module_name, _, attr = target.partition(":")
     if not module_name or not attr:
         raise SuspensionSimError(f"must be \"module:attribute\", got {target!r}", key="controller.target")
