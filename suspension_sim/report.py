@@ -66,7 +66,7 @@ def load(path: str | Path):
     with tempfile.TemporaryDirectory(prefix="suspension_sim_report_") as tmp:
         try:
             s = materialize(log, tmp)
-            models = build_run(s).models
+            models = build_run(s, physics_step=log.trajectories.physics_step).models   # as logged
         except SuspensionSimError as exc:
             raise SuspensionSimError(f"cannot rebuild the logged scenario: {exc.message}", file=str(path)) from None
     tr = log.trajectories
