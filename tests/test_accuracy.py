@@ -13,10 +13,13 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
 import accuracy  # noqa: E402
 
-#: the largest RK4 step passing every shipped scenario of each model (benchmarks/accuracy.py, README),
-#: as steps per 1 ms control step.  Not yet the scenarios' default: far outside the polytope (the
-#: passive quarter car at M_s x0.01) 1 ms diverges where 0.2 ms does not.
-DEFAULT_N = {"quarter": 1, "bench": 1, "half": 1, "full": 1}
+from suspension_sim.timestep import DEFAULT_STEP  # noqa: E402
+
+#: the largest RK4 step passing every shipped scenario of each model (benchmarks/accuracy.py, README), as
+#: steps per 1 ms control step: the scenarios' default (suspension_sim.timestep.DEFAULT_STEP), the step
+#: test_timestep.py asserts every shipped scenario is chosen to run at.
+DEFAULT_N = {m: round(accuracy.CONTROL_STEP / DEFAULT_STEP[accuracy._load(names[0])[0]["model"]["name"]])
+             for m, names in accuracy.MODELS.items()}
 
 
 def nominal(case: accuracy.Case) -> accuracy.Case:
@@ -49,6 +52,7 @@ def test_default_step_holds_every_metric_to_1e4_at_nominal(model, quarter):
         ref, _ = accuracy.run_case(case, "RK4", accuracy.REFERENCE)
     check, _ = accuracy.run_case(case, "RK4", accuracy.CHECK)
     assert max(accuracy.errors(check, ref).values()) < 1e-6        # the reference is converged (<= 4e-8 seen)
+    assert DEFAULT_N[model] == 1
     assert worst(case, "RK4", DEFAULT_N[model], ref) <= accuracy.TOLERANCE     # 2e-6 .. 6e-5 seen
 
 
