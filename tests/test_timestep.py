@@ -28,7 +28,7 @@ from suspension_sim.model import PhysicsOptions, compile_model, probes
 from suspension_sim.plants import nominal_values
 from suspension_sim.replay import replay
 from suspension_sim.resources import folder
-from suspension_sim.scenario import build_run, load_scenario, parse_scenario
+from suspension_sim.scenario import build_run, load_scenario, parse_scenario, physics_step_for, scenario_points
 
 M_S = nominal_values("thesis-quarter")["M_s"]
 
@@ -153,7 +153,8 @@ def test_a_scenarios_own_step_is_honoured_as_is():
 def test_other_integrators_and_tyre_tiers_keep_their_old_step(physics):
     data = passive_quarter(1.0, duration=0.05)
     data["physics"] = physics
-    assert build_run(parse_scenario(data)).step.step == timestep.OTHER_STEP == 2e-4
+    s = parse_scenario(data)
+    assert s.physics.timestep == physics_step_for(s, scenario_points(s)).step == timestep.OTHER_STEP == 2e-4
 
 
 def test_an_actuator_lag_too_fast_for_any_ladder_step_is_one_error():
