@@ -116,9 +116,9 @@ class PhysicsOptions:
         tyre, and the reference); ``"contact"``, one MuJoCo contact between a
         sphere on the wheel and a road surface on a mocap body, with the
         tyre's stiffness and damping (``<model>_contact.xml``; see each
-        model's README); ``"ring"`` (quarter car only), a light rigid ring on
-        the tyre spring, touching a heightfield road that moves under the car
-        (``quarter_car_ring.xml``).  Contact tyres are unilateral by construction.
+        model's README); ``"ring"`` (the thesis cars), a light rigid ring
+        on each tyre spring, touching a heightfield road that moves under the
+        car (``<model>_ring.xml``).  Contact tyres are unilateral by construction.
     road_grid : float
         Ring tier: the heightfield's spacing along the road (m).
     road_length : float
@@ -383,7 +383,7 @@ def _set_tyres(spec, name, lay, v, o, loads, g) -> None:
         _set_contact_tyres(spec, name, lay, v, loads, g)
         return
     if o.tyre == "ring":
-        _set_ring_tyre(spec, name, v, o, loads[""], g)
+        _set_ring_tyres(spec, name, lay, v, o, loads, g)
         return
     k, b = _tyre(name, v)
     _, _, wheel_mass = _masses(name, v)
@@ -434,45 +434,54 @@ def _set_contact_tyres(spec, name, lay, v, loads, g) -> None:
         damper.gainprm = np.r_[b, np.zeros(9)]
 
 
-def _set_ring_tyre(spec, name, v, o, load, g) -> None:
-    """Ring tier: the tread joint is the tyre spring, the ring's contact ``RING_STIFFNESS`` times stiffer.
+def _set_ring_tyres(spec, name, lay, v, o, loads, g) -> None:
+    """Ring tier: each tread joint is the tyre spring, its ring's contacts ``RING_STIFFNESS`` times stiffer.
 
-    The ring (mass ``m_t`` from the file) is part of the unsprung mass: the
-    wheel keeps ``M_s - m_t``.  The heightfield has ``road_length /
-    road_grid + 1`` columns; road height 0 is its mid elevation, so it
-    carries bumps and potholes up to half its elevation.  The road sits where
-    the ring's contacts carry the static load with the tread joint at 0.
+    The ring (mass ``m_t`` from the file: the tread band) hangs below the
+    wheel, which keeps the plant's unsprung mass ``M_w``: on a road smooth
+    at the ring's scale the ring follows the road, so the wheel moves as on
+    the point tyre (the ring's inertia shows only in the road's force).  Each
+    corner's heightfield ``road_<c>`` has ``road_length / road_grid + 1``
+    columns, flat at height 0 (:func:`set_road_profile` lays the road).  Each
+    road sits where its ring's contacts carry the static load with the tread
+    joint at 0.
     """
     if o.timestep > RING_MAX_STEP:
         raise SuspensionSimError(f"the ring tyre needs a physics step <= {RING_MAX_STEP:g} s (its ring's mode), "
                                  f"got {o.timestep:g}", key="physics.timestep")
     k, _ = _tyre(name, v)
-    tread = spec.body("tread")
-    m_t = float(tread.mass)
-    wheel = spec.body("wheel")
-    wheel.mass = v["M_s"] - m_t
-    joint = spec.joint("tread")
-    joint.stiffness = [k, 0.0, 0.0]
-    joint.springref = -(load + wheel.mass * g) / k     # the spring pushes wheel up, ring down
-    pair = spec.pair("tyre")
-    k_c = RING_STIFFNESS * k
-    pair.solref = [-k_c / m_t, -RING_DAMPING * 2.0 * np.sqrt(k_c * m_t) / m_t]
-    field = spec.hfield("road")
+    masses = _masses(name, v)[2]
     columns = int(round(o.road_length / o.road_grid)) + 1
-    field.ncol, field.nrow = columns, 2
-    field.size = [(columns - 1) * o.road_grid / 2, field.size[1], field.size[2], field.size[3]]
-    road = spec.body("road")
-    radius = float(spec.geom("tyre").size[0])
-    centre = float(spec.site("road_ref").pos[2])
-    weight = load + v["M_s"] * g
-    road.pos = [0.0, 0.0, centre - radius + weight / k_c]   # a first guess: one contact
-    for _ in range(3):      # the ring's acceleration is affine in the road's height at fixed contacts
+    k_c = RING_STIFFNESS * k
+    rings = {}
+    for c in lay.corners:
+        m_t = float(spec.body(_n("tread", c)).mass)
+        joint = spec.joint(_n("tread", c))
+        joint.stiffness = [k, 0.0, 0.0]
+        joint.springref = -(loads[c] + masses[c] * g) / k     # the spring pushes wheel up, ring down
+        spec.pair(_n("tyre", c)).solref = [-k_c / m_t, -RING_DAMPING * 2.0 * np.sqrt(k_c * m_t) / m_t]
+        field = spec.hfield(_n("road", c))
+        field.ncol, field.nrow = columns, 2
+        field.size = [(columns - 1) * o.road_grid / 2, field.size[1], field.size[2], field.size[3]]
+        field.userdata = np.zeros(2 * columns).tolist()   # flat at height 0
+        road = spec.body(_n("road", c))
+        radius = float(spec.geom(_n("tyre", c)).size[0])
+        ring = spec.body(_n("tread", c))
+        centre = float(spec.site(_n("road_ref", c)).pos[2]) + float(ring.pos[2])
+        weight = loads[c] + (masses[c] + m_t) * g
+        road.pos = [road.pos[0], road.pos[1], centre - radius + weight / k_c]   # a first guess: one contact
+        rings[c] = m_t
+    for _ in range(6):      # each ring's acceleration is affine in its road's height at fixed contacts
         m = spec.compile()
         d = mujoco.MjData(m)
         mujoco.mj_resetDataKeyframe(m, d, 0)
         mujoco.mj_forward(m, d)
-        falling = float(d.qacc[m.jnt_dofadr[m.joint("tread").id]])
-        road.pos = [0.0, 0.0, road.pos[2] - m_t * falling / (d.ncon * k_c)]
+        for c, m_t in rings.items():
+            tyre = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, _n("tyre", c))
+            touching = sum(tyre in (d.contact.geom1[j], d.contact.geom2[j]) for j in range(d.ncon))
+            falling = float(d.qacc[m.jnt_dofadr[m.joint(_n("tread", c)).id]])
+            road = spec.body(_n("road", c))
+            road.pos = [road.pos[0], road.pos[1], road.pos[2] - m_t * falling / (touching * k_c)]
 
 
 def _set_struts(spec, name, lay, v, o, loads, springs) -> np.ndarray:
@@ -628,9 +637,12 @@ def probes(compiled: CompiledModel) -> Probes:
     tyres = tuple(idx[0] if point else -1 for idx in compiled.road_ctrl)
     struts = compiled.actuator_ctrl
     g = -float(m.opt.gravity[2])
+    # a contact tyre carries the corner's load and wheel, a ring also itself (the wheel's subtree)
+    wheels = {c: m.jnt_bodyid[jid(_n("travel", c))] for c in lay.corners}
+    unsprung = ({c: m.body_subtreemass[b] for c, b in wheels.items()} if o.tyre == "ring" else
+                _masses(compiled.name, compiled.values)[2])
     static = (np.array([m.actuator_biasprm[t, 0] for t in tyres]) if point else
-              np.array([f + _masses(compiled.name, compiled.values)[2][c] * g
-                        for c, f in _corner_loads(compiled.name, compiled.values, g).items()]))
+              np.array([f + unsprung[c] * g for c, f in _corner_loads(compiled.name, compiled.values, g).items()]))
     limit = lay.travel_limit if o.travel_limit is None else o.travel_limit
     return Probes(
         names=lay.corners, wheel_x=tuple(xy[c][0] for c in lay.corners),
@@ -697,27 +709,32 @@ def step(compiled: CompiledModel, data: mujoco.MjData, nstep: int = 1) -> None:
         mujoco.mj_step(m, data)
 
 
-def set_road_profile(compiled: CompiledModel, x: np.ndarray, heights: np.ndarray) -> None:
-    """Ring tier: write the road ``heights`` (m) at road positions ``x`` (m) into the heightfield.
+def set_road_profile(compiled: CompiledModel, x: np.ndarray, heights: np.ndarray, floor: float = 0.0,
+                     field: int = 0) -> None:
+    """Ring tier: write the road ``heights`` (m) at road positions ``x`` (m) into heightfield ``field``.
 
     The profile is sampled at the heightfield's columns (linear
     interpolation, held flat beyond ``x``); MuJoCo's heightfield is then the
-    piecewise-linear surface through those samples.
+    piecewise-linear surface through those samples.  The heightfield's
+    bottom is at road height ``floor`` (<= 0: potholes; the road body must
+    then be lowered by ``-floor``, as :class:`suspension_sim.tyres.RoadDrive` does);
+    it holds ``[floor, floor + elevation]``.
     """
     m = compiled.model
-    size = m.hfield_size[0]
-    columns = m.hfield_ncol[0]
+    size = m.hfield_size[field]
+    columns, rows = m.hfield_ncol[field], m.hfield_nrow[field]
     grid = np.linspace(-size[0], size[0], columns)
-    sampled = np.interp(grid, np.asarray(x, float), np.asarray(heights, float))
+    sampled = np.interp(grid, np.asarray(x, float), np.asarray(heights, float)) - floor
     if sampled.min() < 0 or sampled.max() > size[2]:
-        raise SuspensionSimError(f"road heights span [{sampled.min():g}, {sampled.max():g}] m; the ring tier's "
-                                 f"heightfield holds [0, {size[2]:g}] m (no potholes yet)", key="road")
-    m.hfield_data[:] = np.tile(sampled / size[2], m.hfield_nrow[0])
+        raise SuspensionSimError(f"road heights span [{sampled.min() + floor:g}, {sampled.max() + floor:g}] m; "
+                                 f"the ring tier's heightfield holds [{floor:g}, {floor + size[2]:g}] m", key="road")
+    start = m.hfield_adr[field]
+    m.hfield_data[start:start + rows * columns] = np.tile(sampled / size[2], rows)
 
 
-def road_columns(compiled: CompiledModel) -> np.ndarray:
-    """Ring tier: the road positions (m) of the heightfield's columns."""
-    size, columns = compiled.model.hfield_size[0], compiled.model.hfield_ncol[0]
+def road_columns(compiled: CompiledModel, field: int = 0) -> np.ndarray:
+    """Ring tier: the road positions (m) of heightfield ``field``'s columns."""
+    size, columns = compiled.model.hfield_size[field], compiled.model.hfield_ncol[field]
     return np.linspace(-size[0], size[0], columns)
 
 

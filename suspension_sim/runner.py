@@ -350,7 +350,7 @@ def run_batch(models: list[CompiledModel], heights: np.ndarray, controller: Cont
         raise SuspensionSimError(f"the compiled loop cannot run this: {why}", key="engine")
     engine = "compiled" if use_c else "batch"
     if drive is not None:
-        drive.lay(models, road)
+        drive.lay(models)
     sim = (_Compiled if use_c else _Batch)(layout, models, threads, drive)
     if initial_state is not None:
         ns = len(layout.s_offset)

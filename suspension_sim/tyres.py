@@ -28,7 +28,7 @@ spring's compression, so that ``road - length`` is the spring's deflection.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import mujoco
 import numpy as np
@@ -82,6 +82,13 @@ class RoadDrive:
         The bench: the height ramps within a control step.
     speed, start : float
         Ring: the car's speed (m/s) and the road position under the wheels at t = 0 (m).
+    fields : tuple of int
+        Ring: each corner's heightfield.
+    profile : ndarray
+        Ring: ``(n_columns, n_corners)``, each corner's road at its heightfield's columns.
+    floor : ndarray
+        Ring: each corner's lowest road height, or 0 (its heightfield's bottom; its road body
+        is lowered by as much).
     force, length, acc, tread : ndarray of int
         sensordata addresses of each corner's contact force (z), wheel height (z), wheel
         acceleration (z; contact tier) and tread compression (ring); empty where the tier has none.
@@ -101,27 +108,27 @@ class RoadDrive:
     acc: np.ndarray
     tread: np.ndarray
     virtual: np.ndarray
+    fields: tuple[int, ...] = ()
+    profile: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    floor: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @property
     def per_physics_step(self) -> bool:
         """Whether the road moves between the physics steps of a control step (bench, ring)."""
         return self.ramp or self.tier == "ring"
 
-    def lay(self, models: list[CompiledModel], road) -> None:
-        """Ring: write each corner's road into the heightfield of every model (before the batch copies them)."""
-        if self.tier != "ring":
-            return
-        x = road_columns(models[0])
-        t = (x - self.start) / self.speed
-        profile = np.asarray(road.heights(t), float)
+    def lay(self, models: list[CompiledModel]) -> None:
+        """Ring: write each corner's road into its heightfield in every model (before the batch copies them)."""
         for cm in models:
-            set_road_profile(cm, x, profile)
+            for j, f in enumerate(self.fields):
+                set_road_profile(cm, road_columns(cm, f), self.profile[:, j], float(self.floor[j]), f)
 
     def place(self, mocap_pos: np.ndarray, k: int, fraction: float, dt: float) -> None:
         """Put every simulation's roads where they are ``fraction`` of the way through control step ``k``."""
         if self.tier == "ring":
             s = self.start + self.speed * (k + fraction) * dt
             mocap_pos[:, self.mocap, 0] = self.base[:, :, 0] - s
+            mocap_pos[:, self.mocap, 2] = self.base[:, :, 2] + self.floor
             return
         w = self.heights[k]
         if self.ramp:
@@ -173,12 +180,17 @@ def drive(models: list[CompiledModel], heights: np.ndarray, road=None) -> RoadDr
     speed = start = 0.0
     acc = tread = np.zeros(0, int)
     virtual = np.zeros((len(models), 0))
+    ring = {}
     if tier == "ring":
         if road is None:
             raise SuspensionSimError("the ring tyre needs the scenario's road to lay its heightfield", key="road")
         speed = road_speed(road, first.options)
-        start = float(road_columns(first)[0]) + RING_LEAD
+        fields = tuple(mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_HFIELD, n) for n in names("road"))
+        start = float(road_columns(first, fields[0])[0]) + RING_LEAD
         tread = np.array([adr(n, 0) for n in names("tread")])
+        t = (road_columns(first, fields[0]) - start) / speed   # every corner's strip has the same columns
+        profile = np.asarray(road.heights(t), float)
+        ring = dict(fields=fields, profile=profile, floor=np.minimum(profile.min(axis=0), 0.0))
     else:
         acc = np.array([adr(n, 2) for n in names("wheel_acc")])
         virtual = np.array([[cm.model.pair_solimp[cm.model.pair(n).id, 0] * wheel_masses(cm.name, cm.values)[c]
@@ -190,4 +202,4 @@ def drive(models: list[CompiledModel], heights: np.ndarray, road=None) -> RoadDr
                      heights=heights, ramp=first.model.na > 0, speed=speed, start=start,
                      force=np.array([adr(n, 2) for n in names("tyre_force")]),
                      length=np.array([adr(n, 2) for n in names("wheel_height")]), acc=acc, tread=tread,
-                     virtual=virtual)
+                     virtual=virtual, **ring)

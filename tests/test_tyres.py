@@ -113,7 +113,7 @@ def test_contact_tyre_cannot_pull():
     assert info.value.key == "physics.tyre"
 
 
-# ---------------------------------------------------------------- the ring tier (quarter car)
+# ---------------------------------------------------------------- the ring tier (model level, quarter car)
 
 RING = mj.PhysicsOptions(tyre="ring", timestep=2e-4)
 
@@ -197,15 +197,17 @@ def test_ring_airborne_carries_exactly_zero_force():
     assert d.ncon == 0 and (mj.tyre_forces(cm, d) == 0.0).all()
 
 
-def test_ring_tier_is_quarter_car_only_and_holds_no_potholes():
-    with pytest.raises(mj.SuspensionSimError, match="not built for 'thesis-full'"):
-        mj.compile_model("thesis-full", options=RING)
+def test_ring_tier_needs_its_short_step_and_holds_its_heightfields_range():
+    with pytest.raises(mj.SuspensionSimError, match="not built for 'quanser-bench'"):
+        mj.compile_model("quanser-bench", options=RING)
     with pytest.raises(mj.SuspensionSimError, match="physics step") as info:
         mj.compile_model("thesis-quarter", options=mj.PhysicsOptions(tyre="ring"))
     assert info.value.key == "physics.timestep"
     cm = mj.compile_model("thesis-quarter", options=RING)
-    with pytest.raises(mj.SuspensionSimError, match="no potholes"):
+    with pytest.raises(mj.SuspensionSimError, match=r"heightfield holds \[0, 0.1\] m"):
         mj.set_road_profile(cm, [0.0, 1.0], [0.0, -0.01])
+    mj.set_road_profile(cm, [0.0, 1.0], [0.0, -0.01], floor=-0.01)     # a pothole: the bottom lowered
+    assert cm.model.hfield_data.min() == 0.0 and cm.model.hfield_data.max() == pytest.approx(0.1, rel=1e-6)
 
 
 # ---------------------------------------------------------------- the tiers in the runner (scenarios)
@@ -325,3 +327,54 @@ def test_the_compiled_engine_refuses_a_contact_tier_in_one_line():
     s = on_tier(parse_scenario(load_toml_text(quarter_step('kind = "passive"', 0.1))), "contact")
     with pytest.raises(SuspensionSimError, match="the 'contact' tyre's road moves between physics steps"):
         build_run(s).simulate(engine="compiled")
+
+
+SMOOTH = """
+[model]
+name = "{model}"
+[physics]
+timestep = 2e-4
+tyre = "{tyre}"
+[road]
+kind = "bump"
+amplitude = 0.02
+length = 10.0
+speed = 10.0
+time = 0.2
+[controller]
+kind = "artifact"
+path = "{controller}"
+[timing]
+control_step = 2e-4
+duration = 1.5
+"""
+
+
+@pytest.mark.parametrize("model,controller", [("thesis-quarter", "thesis_quarter_h2gc_20.json"),
+                                              ("thesis-half", "thesis_half_h2gc_20.json"),
+                                              ("thesis-full", "thesis_full_h2gc_50.json")])
+def test_the_ring_tier_on_a_long_smooth_road_is_the_point_tier_to_5e_3(model, controller):
+    """A 10 m, 2 cm raised-cosine bump at 10 m/s, 40 times the ring's radius: the rigid ring's own
+    enveloping of it is 2.5e-4 of its height (R h'^2 / 2 at the steepest slope), and the ring tier's
+    plant states are the point tier's to 5e-3 (measured 1.4e-3 quarter, 2.6e-3 half and full car).
+    Both loops at the 0.2 ms physics step, so that the point tier's held road lags by only 0.1 ms.
+    On a 2 m bump the ring's enveloping is real and not small (6e-3 of the height on the input,
+    1.3e-2 on the states): see the README."""
+    text = SMOOTH.format(model=model, tyre="{tyre}", controller=REPO / "controllers" / controller)
+    runs = {t: build_run(parse_scenario(load_toml_text(text.format(tyre=t)))).simulate() for t in ("point", "ring")}
+    point, ring = runs["point"].x[0], runs["ring"].x[0]
+    assert all(st.ok for st in runs["ring"].status)
+    assert np.abs(ring - point).max() / np.abs(point).max() <= 5e-3
+
+
+def test_a_ring_tier_log_replays_bit_for_bit(tmp_path, capsys):
+    text = SMOOTH.format(model="thesis-quarter", tyre="ring",
+                         controller=REPO / "controllers" / "thesis_quarter_h2gc_20.json")
+    sc = tmp_path / "ring.toml"
+    sc.write_text(text.replace("duration = 1.5", "duration = 0.3").replace("time = 0.2", "time = 0.05"))
+    log = tmp_path / "ring.mcap"
+    assert main(["run", str(sc), "-o", str(log), "-q"]) == 0
+    capsys.readouterr()
+    assert main(["replay", str(log)]) == 0
+    out = capsys.readouterr().out
+    assert "identical" in out and "bit for bit" in out, out

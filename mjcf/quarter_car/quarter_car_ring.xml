@@ -2,8 +2,10 @@
   Thesis 2-DOF quarter car on a ring tyre over a heightfield road (the "ring" tier; see README.md).
 
   The tyre's spring K_p is the joint "tread" between the wheel and a light
-  tread body (a rigid ring of radius 0.25 m, mass m_t = 2 kg taken from the
-  wheel's M_s); the ring touches the heightfield "road" through a hard
+  tread body (a rigid ring of radius 0.25 m and mass m_t = 2 kg: the tread
+  band, below the wheel, which keeps the thesis's unsprung mass M_s, so that
+  on a road smooth at the ring's scale the wheel moves as on the point tyre,
+  the ring's inertia showing only in the road's force); the ring touches the heightfield "road" through a hard
   contact, so it rolls over short obstacles as a rigid ring does (it
   envelopes them).  The road is a heightfield on a mocap body moved under the
   car along -x at the car's speed (model.set_road_position); its profile is
@@ -81,25 +83,25 @@
       <geom name="body" class="body_visual" type="box" size="0.25 0.25 0.08"/>
       <body name="wheel" pos="0 0 -0.3">
         <joint name="travel" class="travel"/>
-        <inertial pos="0 0 0" mass="26.58" diaginertia="1e-9 1e-9 1e-9"/>
+        <inertial pos="0 0 0" mass="28.58" diaginertia="1e-9 1e-9 1e-9"/>
         <geom name="wheel" class="wheel_visual" type="cylinder" size="0.25 0.1" quat="0.7071068 0.7071068 0 0"/>
         <geom name="strut" class="body_visual" type="capsule" fromto="0 0 0 0 0 0.3" size="0.02"/>
         <site name="tyre"/>
         <body name="tread">
-          <joint name="tread" class="tread" stiffness="155900" springref="-0.01985156382296344"/>
+          <joint name="tread" class="tread" stiffness="155900.0" springref="-0.019977413726747915"/>
           <inertial pos="0 0 0" mass="2" diaginertia="1e-3 1e-3 1e-3"/>
           <geom name="tyre" class="tyre_ring"/>
         </body>
       </body>
     </body>
     <!-- the road: a heightfield moved under the car; its zero height at the ring's static contact -->
-    <body name="road" mocap="true" pos="0 0 9.987707992702467e-05" childclass="quarter_car">
+    <body name="road" mocap="true" pos="0 0 0.00010050626652096162" childclass="quarter_car">
       <geom name="road" type="hfield" hfield="road" group="2" rgba="0.35 0.35 0.35 1"/>
     </body>
   </worldbody>
 
   <contact>
-    <pair name="tyre" class="tyre_ring" geom1="tyre" geom2="road" solref="-7795000 -558.3905443325488"/>
+    <pair name="tyre" class="tyre_ring" geom1="tyre" geom2="road" solref="-7795000.0 -558.3905443325488"/>
   </contact>
 
   <actuator>
