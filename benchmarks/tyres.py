@@ -45,9 +45,9 @@ def cost(cm: mj.CompiledModel, d: mujoco.MjData, steps: int) -> float:
     return (time.process_time() - start) / steps
 
 
-def ring_cost(integrator: str, tyre: str, steps: int) -> float:
+def ring_cost(name: str, integrator: str, tyre: str, steps: int) -> float:
     """CPU seconds per physics step of a Python ``mj_step`` loop moving the road (ring) or not (point)."""
-    cm = mj.compile_model("thesis-quarter", options=mj.PhysicsOptions(tyre=tyre, integrator=integrator,
+    cm = mj.compile_model(name, options=mj.PhysicsOptions(tyre=tyre, integrator=integrator,
                                                                       timestep=PHYSICS))
     d = mujoco.MjData(cm.model)
     mj.reset_to_equilibrium(cm, d)
@@ -77,11 +77,13 @@ def main(argv=None) -> int:
             print(f"{name:16s} {integrator:12s} {min(b for b, _ in pairs) * 1e6:9.2f} "
                   f"{min(c for _, c in pairs) * 1e6:11.2f} {ratio:5.2f}x")
     print(f"\n{'ring tier':16s} {'integrator':12s} {'point µs':>9s} {'ring µs':>11s} {'ratio':>6s}  (target <= 10x)")
-    for integrator in ("RK4", "implicitfast"):
-        pairs = [(ring_cost(integrator, "point", steps), ring_cost(integrator, "ring", steps)) for _ in range(a.repeat)]
-        ratio = float(np.median([c / b for b, c in pairs]))
-        print(f"{'thesis-quarter':16s} {integrator:12s} {min(b for b, _ in pairs) * 1e6:9.2f} "
-              f"{min(c for _, c in pairs) * 1e6:11.2f} {ratio:5.2f}x")
+    for name in NAMES[:3]:   # the bench has no ring
+        for integrator in ("RK4", "implicitfast"):
+            pairs = [(ring_cost(name, integrator, "point", steps), ring_cost(name, integrator, "ring", steps))
+                     for _ in range(a.repeat)]
+            ratio = float(np.median([c / b for b, c in pairs]))
+            print(f"{name:16s} {integrator:12s} {min(b for b, _ in pairs) * 1e6:9.2f} "
+                  f"{min(c for _, c in pairs) * 1e6:11.2f} {ratio:5.2f}x")
     return 0
 
 

@@ -739,9 +739,9 @@ def road_columns(compiled: CompiledModel, field: int = 0) -> np.ndarray:
 
 
 def set_road_position(compiled: CompiledModel, data: mujoco.MjData, x: float) -> None:
-    """Ring tier: move the road under the car so that the wheel is over road position ``x`` (m)."""
-    mocap = compiled.road_mocap[0]
-    data.mocap_pos[mocap] = compiled.road_base[0] + [-x, 0.0, 0.0]
+    """Ring tier: move every corner's road under the car so that its wheel is over road position ``x`` (m)."""
+    for mocap, base in zip(compiled.road_mocap, compiled.road_base):
+        data.mocap_pos[mocap] = base + [-x, 0.0, 0.0]
 
 
 def tyre_forces(compiled: CompiledModel, data: mujoco.MjData) -> np.ndarray:

@@ -25,6 +25,15 @@ Kinds (``kind = ...``)
     ``width`` (default 0.5 m), ``side`` ("left", "right" or "both"; default
     "left"), ``start`` (m ahead of the front axle at t = 0, default 1.0) or
     ``time`` (s, when the front wheels reach it).  See :class:`BumpRoad`.
+``"cleat"``, ``"pothole"``
+    A rectangular obstacle (a cleat, an expansion joint; a pothole is a
+    negative cleat): ``height`` (cleat, m, not 0; < 0 is a pothole) or
+    ``depth`` (pothole, m, > 0), ``length`` (m along the road, default 0.1), ``speed`` or
+    ``speed_kmh`` (required), ``side`` ("left", "right" or "both"; default
+    "both": across the lane), ``width`` (default 0.5 m, with a side),
+    ``start`` (m ahead of the front axle at t = 0, default 1.0) or ``time``.
+    Sharp-edged: the point tyre follows it exactly, the ring tyre envelopes
+    it.  See :class:`CleatRoad`.
 ``"iso8608"``
     A random road of ISO 8608 ``class`` "A" to "H": ``speed`` or
     ``speed_kmh``, ``duration`` (s, required), ``seed`` (default 0),
@@ -52,7 +61,7 @@ from . import budget
 from .config import Table
 from .errors import SuspensionSimError
 
-KINDS = ("none", "step", "square", "bump", "iso8608", "csv")
+KINDS = ("none", "step", "square", "bump", "cleat", "pothole", "iso8608", "csv")
 ISO_CLASSES = "ABCDEFGH"
 ISO_N0 = 0.1          # cycles/m, ISO 8608 reference spatial frequency
 ISO_GD0_A = 16e-6     # m^3, Gd(n0) of class A (geometric mean of the class)
@@ -269,6 +278,30 @@ class BumpRoad:
                 "arrival": list(self.arrival), "wheel_amplitude": list(self.amplitude), **self.info}
 
 
+@dataclass(frozen=True)
+class CleatRoad:
+    """A rectangular cleat (``height > 0``) or pothole (``height < 0``) ``length`` long.
+
+    Wheel ``i`` is on it for ``arrival[i] <= t < arrival[i] + length / speed``
+    (the front wheels arrive first, each other wheel ``(x_front - x_i) /
+    speed`` later); a wheel beside it (``side``, ``width``) sees a flat road.
+    """
+
+    height: tuple[float, ...]    # per wheel; 0 for a wheel beside it
+    arrival: tuple[float, ...]
+    length: float
+    speed: float
+    info: dict = field(default_factory=dict, compare=False)
+
+    def heights(self, t) -> np.ndarray:
+        s = self.speed * (_times(t)[:, None] - np.asarray(self.arrival))
+        return np.where((s >= 0) & (s < self.length), np.asarray(self.height), 0.0)
+
+    def describe(self) -> dict:
+        return {"kind": "cleat" if max(self.height) > 0 else "pothole", "length": self.length, "speed": self.speed,
+                "arrival": list(self.arrival), "wheel_height": list(self.height), **self.info}
+
+
 @dataclass(frozen=True, eq=False)
 class RandomRoad:
     """An ISO 8608 random road, one profile per wheel track.
@@ -455,6 +488,32 @@ def _parse_bump(table: Table, wheels: WheelGeometry, base_dir: Path) -> Road:
                     tuple(map(float, front + wheels.delays(speed))), length, speed, info)
 
 
+def _parse_cleat(table: Table, wheels: WheelGeometry, base_dir: Path, pothole: bool = False) -> Road:
+    size = "depth" if pothole else "height"
+    height = -_number(table, size, minimum=0.0, strict=True) if pothole else _number(table, size)
+    if height == 0:
+        raise table.error(size, "must not be 0 (< 0: a pothole)")
+    speed = _speed(table, required=True)
+    length = _number(table, "length", 0.1, minimum=0.0, strict=True)
+    side = table.get("side", str, "both", choices=("left", "right", "both"))
+    width = _number(table, "width", 0.5, minimum=0.0, strict=True)
+    if table.has("start") and table.has("time"):
+        raise table.error("time", "give start or time, not both")
+    if table.has("time"):
+        front = _number(table, "time", minimum=0.0)
+    else:
+        front = _number(table, "start", 1.0, minimum=0.0) / speed
+    under = _under_bump(np.asarray(wheels.y, dtype=float), side, width)
+    info = {"height": height, "side": side, "width": width,
+            "wheels_under": [n for n, u in zip(wheels.names, under) if u]}
+    return CleatRoad(tuple(float(height * u) for u in under), tuple(map(float, front + wheels.delays(speed))),
+                     length, speed, info)
+
+
+def _parse_pothole(table: Table, wheels: WheelGeometry, base_dir: Path) -> Road:
+    return _parse_cleat(table, wheels, base_dir, pothole=True)
+
+
 def _under_bump(y: np.ndarray, side: str, width: float) -> np.ndarray:
     if side == "both":
         return np.ones(len(y), dtype=bool)
@@ -498,7 +557,8 @@ def _parse_csv(table: Table, wheels: WheelGeometry, base_dir: Path) -> Road:
 
 
 _PARSERS = {"none": _parse_none, "step": _parse_step, "square": _parse_square,
-            "bump": _parse_bump, "iso8608": _parse_iso8608, "csv": _parse_csv}
+            "bump": _parse_bump, "cleat": _parse_cleat, "pothole": _parse_pothole, "iso8608": _parse_iso8608,
+            "csv": _parse_csv}
 
 
 # --- CSV ---------------------------------------------------------------------

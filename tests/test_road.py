@@ -341,3 +341,32 @@ def test_key_of_another_kind_is_unknown():
 @pytest.mark.parametrize("data", [{"kind": "gravel"}, {}])
 def test_kind_is_required_and_checked(data):
     assert error(data).key == "road.kind"
+
+
+def test_a_cleat_is_a_rectangle_under_each_wheel_in_turn_and_a_pothole_its_negative():
+    r = road({"kind": "cleat", "height": 0.02, "length": 0.1, "speed": 10.0, "start": 1.0})
+    t = np.arange(0.0, 0.6, 1e-4)
+    h = r.heights(t)
+    on = [t[h[:, j] != 0] for j in range(4)]
+    for j, arrival in enumerate((0.1, 0.1, 0.39, 0.39)):   # front at 1 m / 10 m/s, rear 2.9 m later
+        assert on[j].min() == pytest.approx(arrival, abs=1e-4)
+        assert on[j].max() - on[j].min() == pytest.approx(0.01, abs=1.5e-4)   # 0.1 m at 10 m/s, on a 0.1 ms grid
+    assert set(np.unique(h)) == {0.0, 0.02} and r.describe()["kind"] == "cleat"
+    p = road({"kind": "pothole", "depth": 0.03, "length": 0.2, "speed": 10.0, "side": "left"})
+    assert set(np.unique(p.heights(t)[:, 0])) == {-0.03, 0.0} and (p.heights(t)[:, [1, 3]] == 0).all()
+    assert p.describe()["kind"] == "pothole"
+    same = road({"kind": "cleat", "height": -0.03, "length": 0.2, "speed": 10.0, "side": "left"})
+    assert np.array_equal(same.heights(t), p.heights(t))
+
+
+@pytest.mark.parametrize("data,key", [
+    ({"kind": "cleat", "height": 0.0, "speed": 10.0}, "road.height"),
+    ({"kind": "pothole", "depth": -0.01, "speed": 10.0}, "road.depth"),
+    ({"kind": "cleat", "height": 0.01}, "road.speed"),
+    ({"kind": "cleat", "height": 0.01, "speed": 10.0, "length": 0.0}, "road.length"),
+    ({"kind": "pothole", "depth": 0.01, "speed": 10.0, "height": 0.01}, "road.height"),
+])
+def test_a_wrong_cleat_or_pothole_names_its_key(data, key):
+    with pytest.raises(SuspensionSimError) as info:
+        road(data)
+    assert info.value.key == key or key in str(info.value)

@@ -35,6 +35,7 @@ A campaign file (TOML, every key checked; paths relative to the file)::
     [physics]                 # nonlinearity switches; a list is a sweep dimension
     unilateral_tyre = [true, false]
     travel_limits = [true]
+    tyre = ["point", "ring"]  # the tyre tier (suspension_sim.tyres)
 
 Every combination of (controller, road, fault, physics) is one **batch**:
 one :func:`~suspension_sim.runner.run_batch` call over all parameter points
@@ -54,7 +55,14 @@ at that point's parameters, the artifact's weights and the strut's actual
 dynamic force ``u``; that is the vertex's H2 norm in the linear limit and
 ``bound_held = measured_cost <= bound``.  Otherwise (road-disturbance designs,
 output-feedback costs on initial conditions, non-step roads) only
-``cost_energy = int z'z dt`` is reported and ``bound_held`` is empty.
+``cost_energy = int z'z dt`` is reported and ``bound_held`` is empty,
+except for a road-disturbance design (white road velocity) on a cleat or
+pothole road: there ``measured_cost = sqrt(int z'z dt) / sum_k |w_{k+1} -
+w_k|``, the held road's jumps being impulses of road velocity (norm over
+the wheels), each of whose responses has energy at most ``|jump|^2
+||G||_2^2``, so that ``measured_cost <= bound`` in the linear regime (the
+triangle inequality over the jumps: a loose bound; the rows give how
+close each run comes).
 Baselines without a certificate (passive) have no bound.
 
 ``distance`` is a point's largest relative deviation from nominal,

@@ -22,14 +22,14 @@ from ..imported import LTIConfig, LTIController, load as load_lti
 from ..metrics import Metrics
 from ..model import CompiledModel, compile_model, probes
 from ..plants import get_model
-from ..road import StepRoad
+from ..road import CleatRoad, StepRoad
 from ..runner import Trajectories
 from ..scenario import Run, Scenario, build_run, parse_scenario
-from .parse import PHYSICS_SWITCHES, Campaign, ControllerEntry, FaultCase, Point, Variant, scenario_data
+from .parse import PHYSICS_SWEPT, Campaign, ControllerEntry, FaultCase, Point, Variant, scenario_data
 
 METRIC_FIELDS = tuple(f for f in Metrics.__dataclass_fields__ if f not in ("label", "ok", "status"))
 COLUMNS = ("job", "batch", "controller", "point", "point_kind", "distance", "road", "fault_actuator",
-           "fault_efficiency", "fault_time", "unilateral_tyre", "travel_limits", "stable", "status",
+           "fault_efficiency", "fault_time", "unilateral_tyre", "travel_limits", "tyre", "stable", "status",
            *METRIC_FIELDS, "iso_wk_rms", "bound", "guaranteed", "measured_cost", "cost_energy", "bound_held")
 
 
@@ -125,7 +125,7 @@ def make_job(c: Campaign, ctl: ControllerEntry, v: Variant) -> Job:
     keys = tuple(_hash({"batch": batch, "values": p.values}) for p in c.points)
     return Job(batch, keys, data, c.file, c.name, ctl.name, tuple(c.points), tuple(c.parameters),
                tuple(c.road_keys), dict(v.road_swept), v.fault_label,
-               {k: v.physics.get(k, True) for k in PHYSICS_SWITCHES},
+               {k: v.physics.get(k, default) for k, default in PHYSICS_SWEPT.items()},
                load_artifact(ctl.path) if ctl.kind == "artifact" else None,
                imported=load_lti(ctl.path) if ctl.kind == "lti" else None)
 
@@ -193,6 +193,7 @@ def _costs(s: Scenario, artifact, tr, pr, values) -> list[tuple[float, float]]:
     dt = tr.control_step
     E = np.array(artifact.change_of_variables, float) if artifact.change_of_variables is not None else None
     scale = _step_scale(s, artifact, pm) if E is not None else None
+    pulse = E is None and artifact.disturbance == "road" and isinstance(s.road, CleatRoad)
     out = []
     for i in range(tr.nsim):
         if not tr.status[i].ok:
@@ -208,8 +209,19 @@ def _costs(s: Scenario, artifact, tr, pr, values) -> list[tuple[float, float]]:
             continue
         z = x @ C.T + u @ D.T
         energy = float(np.sum(z ** 2) * dt)
+        if pulse:
+            scale = _road_impulses(tr.road)
         out.append((math.sqrt(energy) / scale if scale else nan, energy))
     return out
+
+
+def _road_impulses(road: np.ndarray) -> float:
+    """``sum_k |w[k+1] - w[k]|`` (vector norm over the wheels, from the road at rest before ``t = 0``): the
+    held road's jumps are impulses of road velocity, the input of a road-disturbance H2 design, whose
+    response's energy is at most ``|impulse|^2 ||G||_2^2`` each; their sum, by the triangle inequality,
+    bounds ``sqrt(int z'z dt) / sum_k |jump_k| <= ||G||_2 <= bound`` in the linear regime (package docstring)."""
+    jumps = np.diff(np.vstack([np.zeros((1, road.shape[1])), road]), axis=0)
+    return float(np.linalg.norm(jumps, axis=1).sum())
 
 
 def _step_scale(s: Scenario, artifact, pm) -> float | None:

@@ -26,6 +26,8 @@ from ..uncertainty import polytope
 
 REPO_CONTROLLERS = resources.folder("controllers")
 PHYSICS_SWITCHES = ("unilateral_tyre", "travel_limits")
+# what a campaign may sweep under [physics], with its value where the base scenario gives none
+PHYSICS_SWEPT = {"unilateral_tyre": True, "travel_limits": True, "tyre": "point"}
 WORST_METRICS = ("peak_body_acceleration", "rms_body_acceleration", "iso_wk_rms", "peak_travel",
                  "peak_tyre_deflection", "dynamic_load_ratio", "lift_off_time", "peak_actuator_force",
                  "rms_actuator_force", "saturation_time", "measured_cost", "cost_energy")
@@ -605,8 +607,8 @@ def _variants(base, roads: Table, faults: Table, physics: Table, file):
         if isinstance(v, list):
             if not v:
                 raise physics.error(k, "empty sweep")
-            if k not in PHYSICS_SWITCHES:
-                raise physics.error(k, f"only {', '.join(PHYSICS_SWITCHES)} can be swept")
+            if k not in PHYSICS_SWEPT:
+                raise physics.error(k, f"only {', '.join(PHYSICS_SWEPT)} can be swept")
             swept_p[k] = v
         else:
             fixed_p[k] = v

@@ -46,6 +46,8 @@ def case_name(r: dict) -> str:
         parts.append(f"actuator {who} {'failed' if e == 0 else f'at {e:.0%}'}{at}")
     parts += [f"road {k[5:]} = {r[k]}" for k in r if k.startswith("road_") and r[k] not in ("", None)]
     parts += [f"{k} off" for k in ("unilateral_tyre", "travel_limits") if r.get(k) is False]
+    if r.get("tyre") not in (None, "", "point"):
+        parts.append(f"{r['tyre']} tyre")
     return ", ".join(parts)
 
 
