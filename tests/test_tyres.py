@@ -378,3 +378,18 @@ def test_a_ring_tier_log_replays_bit_for_bit(tmp_path, capsys):
     assert main(["replay", str(log)]) == 0
     out = capsys.readouterr().out
     assert "identical" in out and "bit for bit" in out, out
+
+
+def test_a_campaign_summary_splits_the_bound_by_tyre_tier():
+    from suspension_sim.campaign.summary import by_tyre
+    row = lambda tyre, point, cost, held: {"tyre": tyre, "point": point, "fault_actuator": "", "fault_efficiency": 1.0,
+                                           "road_length": 0.05, "measured_cost": cost, "bound": 10.0,
+                                           "bound_held": held}
+    rows = [row("point", "nominal", 1.0, True), row("point", "vertex 1", 2.0, True),
+            row("ring", "nominal", 3.0, True), row("ring", "vertex 1", 12.0, False)]
+    tiers = by_tyre(rows)
+    assert list(tiers) == ["point", "ring"]
+    assert tiers["point"]["bound_held_fraction"] == 1.0 and tiers["point"]["max_cost_over_bound"] == 0.2
+    assert tiers["ring"]["bound_held_fraction"] == 0.5 and tiers["ring"]["max_cost_over_bound"] == 1.2
+    assert (tiers["ring"]["cost_vs_point_min"], tiers["ring"]["cost_vs_point_max"]) == (3.0, 6.0)
+    assert "vertex 1" in tiers["ring"]["cost_vs_point_max_at"]

@@ -89,10 +89,41 @@ def summarize(rows: list[dict], c: Campaign) -> dict:
         s["first_unstable_distance"] = min(bad) if bad else None
         good = [number(r["distance"]) for r in stable if not bad or number(r["distance"]) < min(bad)]
         s["max_stable_distance_before"] = max(good) if good else None
+        tiers = by_tyre(rs)
+        if len(tiers) > 1:
+            s["by_tyre"] = tiers
         out[ctl.name] = s
     notes = shared_worst_notes(rows, out)
     for s in out.values():
         s["notes"] = notes
+    return out
+
+
+def by_tyre(rs: list[dict]) -> dict:
+    """Per tyre tier (where a campaign sweeps it): bound held, the largest cost over the bound and where, and
+    the cost against the point tyre's on the same point and road (the other tiers' enveloping)."""
+    tier = lambda r: r.get("tyre") or "point"
+    case = lambda r: (r["point"], r.get("fault_actuator"), r.get("fault_efficiency"),
+                      *(r[k] for k in sorted(r) if k.startswith("road_")))
+    point_cost = {case(r): number(r["measured_cost"]) for r in rs if tier(r) == "point"}
+    out = {}
+    for t in sorted({tier(r) for r in rs}, key=lambda t: (t != "point", t)):
+        mine = [r for r in rs if tier(r) == t]
+        held = [r["bound_held"] for r in mine if isinstance(r["bound_held"], bool)]
+        ratio = [(number(r["measured_cost"]) / number(r["bound"]), r) for r in mine
+                 if math.isfinite(number(r["measured_cost"]) / number(r["bound"]))]
+        entry = {"runs": len(mine), "bound_held_fraction": sum(held) / len(held) if held else None}
+        if ratio:
+            worst, r = max(ratio, key=lambda p: p[0])
+            entry.update(max_cost_over_bound=worst, at=case_name(r))
+        against = [(number(r["measured_cost"]) / point_cost[case(r)], r) for r in mine
+                   if t != "point" and case(r) in point_cost and point_cost[case(r)] > 0]
+        against = [p for p in against if math.isfinite(p[0])]
+        if against:
+            (lo, r_lo), (hi, r_hi) = min(against, key=lambda p: p[0]), max(against, key=lambda p: p[0])
+            entry.update(cost_vs_point_min=lo, cost_vs_point_min_at=case_name(r_lo), cost_vs_point_max=hi,
+                         cost_vs_point_max_at=case_name(r_hi))
+        out[t] = entry
     return out
 
 
@@ -167,5 +198,19 @@ def format_summary(summaries: dict, c: Campaign) -> str:
             extra = "" if not held else f"; where the bound held {held['worst'] * scale:.4g} at {held['worst_case']}"
             where = "in every run" if v["worst"] == 0 and v["p95"] == 0 else f"at {v['worst_case']}"
             lines.append(f"  {name:<{w}} {f'{h} ({u})':<18} {v['worst'] * scale:9.4g} {where}{extra}")
+    tiers = [(name, s["by_tyre"]) for name, s in summaries.items() if s.get("by_tyre")]
+    if tiers:
+        lines.append("by tyre tier (cost/bound: the largest measured cost over the bound; cost vs point: the cost "
+                     "over the point tyre's on the same point and road):")
+    for name, by in tiers:
+        for t, e in by.items():
+            held = "-" if e["bound_held_fraction"] is None else f"{e['bound_held_fraction'] * 100:.0f}%"
+            line = f"  {name:<{w}} {t:<8} {e['runs']:>4} runs, bound held {held}"
+            if "max_cost_over_bound" in e:
+                line += f", cost/bound <= {e['max_cost_over_bound']:.3g} ({e['at']})"
+            if "cost_vs_point_max" in e:
+                line += (f"; cost vs point {e['cost_vs_point_min']:.3g} ({e['cost_vs_point_min_at']}) to "
+                         f"{e['cost_vs_point_max']:.3g} ({e['cost_vs_point_max_at']})")
+            lines.append(line)
     lines += [f"note: {n}" for n in next(iter(summaries.values()), {}).get("notes", [])]
     return "\n".join(lines)
