@@ -138,8 +138,9 @@ class RoadDrive:
     def advance(self, batch, mocap_pos: np.ndarray, k: int, nsub: int, dt: float, ids) -> None:
         """Control step ``k``: ``nsub`` physics steps with the roads moving as they should.
 
-        The last one ends with ``mj_forward`` at the new state (:data:`SENSOR_STAGE`), which leaves the
-        trajectory bit for bit as it was (``tests/test_tyres.py``).
+        Then ``mj_forward`` at the new state (:data:`SENSOR_STAGE`), with a moving road put where it is at
+        the end of the step, for the sensors; it leaves the trajectory bit for bit as it was (the next
+        step puts the road back mid-step; ``tests/test_tyres.py``).
         """
         if not self.per_physics_step:
             self.place(mocap_pos, k, 0.0, dt)
@@ -147,7 +148,9 @@ class RoadDrive:
             return
         for j in range(nsub):
             self.place(mocap_pos, k, (j + 0.5) / nsub, dt)
-            batch.step(ids=ids, nstep=1, stage=SENSOR_STAGE if j == nsub - 1 else 0)
+            batch.step(ids=ids, nstep=1)
+        self.place(mocap_pos, k, 1.0, dt)
+        batch.forward(ids=ids, stage=SENSOR_STAGE)
 
     def read(self, sensordata: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
         """``(tyre force, tyre length)``, ``(nsim, n_corners)`` each, at the end of control step ``k``.

@@ -244,15 +244,22 @@ def metric_rel(a: metrics.Metrics, b: metrics.Metrics) -> dict:
     return out
 
 
-@pytest.mark.parametrize("scenario,amplitude", [("quarter_step_h2gc_20", None), ("full_bump_50", 0.005)])
-def test_a_shipped_scenario_on_the_contact_tier_has_the_point_tiers_metrics(scenario, amplitude):
+@pytest.mark.parametrize("scenario,amplitude,duration", [("quarter_step_h2gc_20", None, None),
+                                                       ("full_bump_50", 0.005, None),
+                                                       ("bench_sof_15s", 0.002, 6.0)])
+def test_a_shipped_scenario_on_the_contact_tier_has_the_point_tiers_metrics(scenario, amplitude, duration):
     """Every metric of every simulation (nominal and polytope vertices) to <= 1e-4; the full car's bump
-    at 5 mm (the linear regime: at 5 cm its 50% vertices leave it)."""
+    at 5 mm and the bench's square wave at 2 mm (the linear regime: at 5 cm the full car's 50% vertices
+    leave it, at 2 cm the bench's wheel lifts off), the bench to 1 s after its controller starts."""
     s = load_scenario(REPO / "scenarios" / f"{scenario}.toml")
     points = None
     if amplitude is not None:
-        s = replace(s, road=replace(s.road, amplitude=tuple(np.sign(s.road.amplitude) * amplitude)))
+        a = s.road.amplitude
+        a = tuple(np.sign(a) * amplitude) if isinstance(a, tuple) else amplitude
+        s = replace(s, road=replace(s.road, amplitude=a))
         points = scenario_points(s)[:1]
+    if duration is not None:
+        s = replace(s, loop=replace(s.loop, duration=duration))
     r_point, tr_point, point = run_metrics(s, points)
     r_contact, tr_contact, contact = run_metrics(on_tier(s, "contact"), points)
     assert tr_contact.engine == "batch" and r_contact.models[0].options.tyre == "contact"
