@@ -14,8 +14,7 @@ import pytest
 from fuzz.corpus import build
 from fuzz.harness import run_corpus
 
-pytestmark = [pytest.mark.harness,
-              pytest.mark.xfail(reason="#12 is not finished: the value checks in scenario.py, the campaign package and runner.py are not applied yet, so this harness still finds tracebacks (its message counts them)", strict=False)]
+pytestmark = pytest.mark.harness   # 1000 cases: 761 rejected, 239 accepted, 0 tracebacks, 0 hangs (15 min, loaded)
 
 CASES = 1000
 

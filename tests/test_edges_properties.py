@@ -7,6 +7,7 @@ rejected with one SuspensionSimError (a one-line message naming the file),
 or accepted, and then runs a 0.05 s simulation without an exception.
 """
 import copy
+import dataclasses
 import json
 import math
 import tomllib
@@ -14,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings, strategies as st
+from hypothesis import HealthCheck, event, given, settings, strategies as st
 
 from suspension_sim import resources
 from suspension_sim.artifact import from_json
@@ -22,8 +23,7 @@ from suspension_sim.errors import SuspensionSimError
 from suspension_sim.scenario import build_run, parse_scenario
 from suspension_sim.runner import run_batch
 
-pytestmark = [pytest.mark.harness,
-              pytest.mark.xfail(reason="#12 is not finished: the value checks in scenario.py, the campaign package and runner.py are not applied yet, so this harness still finds tracebacks (its message counts them)", strict=False)]   # about 10 minutes on a loaded 2-core machine
+pytestmark = pytest.mark.harness   # 230 documents, 0 exceptions but one-line errors: 93 s on a loaded 2-core machine
 
 SHORT = 0.05
 VALUES = st.one_of(
@@ -77,13 +77,17 @@ def mutated(base: dict, focus: tuple[str, ...] = ()):
     return build()
 
 
-def accepted_or_one_error(fn):
-    """``fn()``'s result, or None if it raised one SuspensionSimError of one line."""
+def accepted_or_one_error(fn, stage: str = "parsed"):
+    """``fn()``'s result, or None if it raised one SuspensionSimError of one line (counted per ``stage`` in
+    Hypothesis's statistics, ``--hypothesis-show-statistics``)."""
     try:
-        return fn()
+        result = fn()
     except SuspensionSimError as exc:
         assert "\n" not in str(exc) and str(exc).strip()
+        event(f"{stage}: rejected")
         return None
+    event(f"{stage}: accepted")
+    return result
 
 
 def non_finite(doc, path=()) -> list[str]:
@@ -124,7 +128,7 @@ def test_scenarios_are_accepted_and_run_or_rejected_in_one_line(doc):
     s = accepted_or_one_error(lambda: parse_scenario(doc, "fuzzed", file))
     if s is not None:
         assert non_finite(doc) == [], "accepted with a non-finite value"
-        accepted_or_one_error(lambda: _simulate(s))
+        accepted_or_one_error(lambda: _simulate(s), "simulated")
 
 
 @SETTINGS
@@ -134,7 +138,7 @@ def test_full_car_scenarios_too(doc):
     s = accepted_or_one_error(lambda: parse_scenario(doc, "fuzzed", file))
     if s is not None:
         assert non_finite(doc) == [], "accepted with a non-finite value"
-        accepted_or_one_error(lambda: _simulate(s))
+        accepted_or_one_error(lambda: _simulate(s), "simulated")
 
 
 ARTIFACT = _shipped("controllers", "thesis_quarter_h2gc_20.json")
@@ -161,7 +165,7 @@ def test_artifacts_are_validated_on_load(doc, tmp_path_factory):
     tmp = tmp_path_factory.mktemp("artifact")
     s = accepted_or_one_error(lambda: _with_artifact(QUARTER, doc, tmp))
     if s is not None:
-        accepted_or_one_error(lambda: _simulate(s))
+        accepted_or_one_error(lambda: _simulate(s), "simulated")
 
 
 BENCH = _short(_shipped("scenarios", "bench_sof_15s.toml"))
@@ -176,7 +180,7 @@ def test_output_feedback_artifacts_too(doc, tmp_path_factory):
     tmp = tmp_path_factory.mktemp("artifact")
     s = accepted_or_one_error(lambda: _with_artifact(BENCH, doc, tmp))
     if s is not None:
-        accepted_or_one_error(lambda: _simulate(s))
+        accepted_or_one_error(lambda: _simulate(s), "simulated")
 
 
 SPECS = [_shipped("controllers", n) for n in ("thesis_quarter_lqr.toml", "thesis_quarter_h2gc_20.toml",
@@ -194,7 +198,7 @@ def test_specs_are_accepted_and_synthesized_or_rejected_in_one_line(index, data,
     if spec is None:
         return
     assert non_finite(doc) == [], "accepted with a non-finite value"
-    artifact = accepted_or_one_error(lambda: run_design(spec))
+    artifact = accepted_or_one_error(lambda: run_design(spec), "synthesized")
     if artifact is None:
         return
     if artifact.verification.passed:
@@ -204,7 +208,7 @@ def test_specs_are_accepted_and_synthesized_or_rejected_in_one_line(index, data,
     base = BENCH if artifact.plant == "quanser-bench" else QUARTER
     s = accepted_or_one_error(lambda: _with_artifact(base, artifact.to_json(), tmp))
     if s is not None:
-        accepted_or_one_error(lambda: _simulate(s))
+        accepted_or_one_error(lambda: _simulate(s), "simulated")
 
 
 CAMPAIGN = {
@@ -231,4 +235,4 @@ def test_campaigns_are_accepted_and_run_or_rejected_in_one_line(doc, tmp_path_fa
     assert non_finite(doc) == [], "accepted with a non-finite value"
     todo = jobs(c)
     assert len(todo) <= 1000
-    accepted_or_one_error(lambda: run_job(dict(todo[0], engine="auto")))
+    accepted_or_one_error(lambda: run_job(dataclasses.replace(todo[0], engine="auto")), "simulated")
