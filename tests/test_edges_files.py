@@ -177,3 +177,34 @@ def test_the_size_limit_names_the_estimate_and_the_option(monkeypatch):
     assert budget.check(3.6e6, 60, 9) == 1_944_000_000
     monkeypatch.setenv(budget.ENVIRONMENT, "lots")
     assert budget.ENVIRONMENT in one_line_error(budget.limit)
+
+
+def test_two_runs_to_one_log_leave_one_whole_log(tmp_path):
+    """Two ``suspension-sim run`` commands with different scenarios write the same ``-o`` at once, three
+    times: both succeed, and the log is always one of them whole (it reads back with its metadata and
+    attachments, ``inspect`` and ``replay`` accept it), never a mix, and no temporary file is left."""
+    from scenario_files import REPO, lift_off
+    from suspension_sim.log import read_log
+
+    env = dict(os.environ, PYTHONPATH=str(REPO))
+    scenarios = {}
+    for name, fault in (("a", 0.1), ("b", 0.3)):
+        path = tmp_path / f"{name}.toml"
+        path.write_text(lift_off(f"writer {name}", fault, 0.5))
+        scenarios[name] = path
+    out = tmp_path / "shared.mcap"
+    for trial in range(3):
+        procs = [subprocess.Popen([sys.executable, "-m", "suspension_sim", "run", str(p), "-q", "-o", str(out)],
+                                  env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+                 for p in scenarios.values()]
+        errs = [p.communicate(timeout=600)[1] for p in procs]
+        assert [p.returncode for p in procs] == [0, 0], errs
+        log = read_log(out)
+        assert log.attachments and "run" in log.metadata
+        description = log.metadata["scenario"]["description"]
+        assert ("writer a" in description) != ("writer b" in description), trial
+        for command in ("inspect", "replay"):
+            proc = subprocess.run([sys.executable, "-m", "suspension_sim", command, str(out)], env=env,
+                                  capture_output=True, text=True, timeout=600)
+            assert proc.returncode == 0, (command, proc.stderr)
+        assert leftovers(tmp_path) == []
