@@ -1,6 +1,4 @@
 """``python -m suspension_sim``: the ``suspension-sim`` command."""
-import sys
+from ._entry import program
 
-from .cli import main
-
-sys.exit(main())
+program()

@@ -178,12 +178,16 @@ class LogWriter:
         self._writer = None
         self._out = AtomicPath(self.path)   # renamed into place by close(): complete, or the previous file
         self._quiet = contextlib.ExitStack()   # the SDK reports a failed write on stderr, message by message
-        self._native = self._quiet.enter_context(native_output_captured())
         try:
+            self._native = self._quiet.enter_context(native_output_captured())
             self._writer = foxglove.open_mcap(self._out.tmp, allow_overwrite=True, context=self._context,
                                               writer_options=options)
         except (OSError, RuntimeError) as exc:   # RuntimeError: the SDK's error for a file it cannot create
+            self._native = getattr(self, "_native", [])
             raise self._failed(exc) from None
+        except BaseException:   # an interrupt before the with block owns the writer: no temporary file left
+            self._abandon()
+            raise
 
     def __enter__(self) -> "LogWriter":
         return self

@@ -2,7 +2,10 @@
 
 Each trial starts the real command in a subprocess, over a previous output of
 the same command, and sends one signal after a random delay that covers
-start-up (imports, parsing), the loop, metrics and writing.  It must end with
+start-up (imports, parsing), the loop, metrics and writing.  The delay counts
+from the program's first line: the interpreter's own start-up before it (site
+and its .pth files) keeps Python's default dispositions, which no program can
+change.  It must end with
 exit 130 (SIGINT) or 143 (SIGTERM), or 0 if it finished first; with no
 traceback; and leave every output either complete (a log that reads back, with
 its metadata and attachments) or exactly the previous file, and no temporary
@@ -37,6 +40,24 @@ def _env():
 
 def _command(*argv):
     return [sys.executable, "-m", "suspension_sim", *argv]
+
+
+def _program_started(proc, timeout: float = 120.0) -> None:
+    """Wait until ``proc`` runs the program's first line (``suspension_sim._entry``): it then catches
+    SIGTERM, which the interpreter alone never does (``SigCgt`` in ``/proc/PID/status``).  Before that the
+    interpreter is still starting (``site`` and its ``.pth`` files, seconds on a loaded machine): a signal
+    there meets Python's own defaults, which no program can change."""
+    bit = 1 << (signal.SIGTERM - 1)
+    end = time.monotonic() + timeout
+    while time.monotonic() < end and proc.poll() is None:
+        try:
+            status = Path(f"/proc/{proc.pid}/status").read_text()
+        except OSError:
+            return
+        caught = next((int(line.split()[1], 16) for line in status.splitlines() if line.startswith("SigCgt:")), 0)
+        if caught & bit:
+            return
+        time.sleep(0.002)
 
 
 def _snapshot(folder: Path) -> dict[str, bytes]:
@@ -173,6 +194,7 @@ def test_interrupts_at_random_moments_leave_no_traceback_and_no_torn_file(setup,
             delay = rng.uniform(0.0, durations[name] * 1.05)
             proc = subprocess.Popen(_command(*argv), cwd=folder, env=_env(), stdout=subprocess.DEVNULL,
                                     stderr=subprocess.PIPE, text=True)
+            _program_started(proc)   # the delay counts from the program's first line
             time.sleep(delay)
             proc.send_signal(sig)
             try:

@@ -79,10 +79,16 @@ def _positive_int(text: str) -> int:
 
 
 class _Signals:
-    """SIGINT and SIGTERM as ``KeyboardInterrupt`` while a command runs, remembering which came first."""
+    """SIGINT and SIGTERM as ``KeyboardInterrupt`` while a command runs, remembering which came first.
 
-    def __init__(self):
+    ``restore``: put the previous handlers back when the command ends (a caller in the same process, a
+    test).  The program itself (``restore`` False) keeps ignoring both from the command's last line on, so
+    a late signal cannot kill the interpreter's shutdown (exit -15) or interrupt it with a traceback.
+    """
+
+    def __init__(self, restore: bool = True):
         self.first: int | None = None
+        self.restore = restore
         self._saved: dict[int, object] = {}
 
     def __enter__(self) -> "_Signals":
@@ -108,6 +114,8 @@ class _Signals:
         return code
 
     def __exit__(self, *exc) -> None:
+        if not self.restore:
+            return
         for s, handler in self._saved.items():
             signal.signal(s, handler)
 
@@ -149,11 +157,12 @@ class _ReaderMayLeave:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the command line ``argv`` (None: this process's own, ``sys.argv[1:]``); its exit code."""
     stdout = sys.stdout
     if isinstance(stdout, io.TextIOBase) and _has_fd(stdout):
         sys.stdout = _ReaderMayLeave(stdout)
     try:
-        return _main(argv)
+        return _main(argv, program=argv is None)
     finally:
         try:
             sys.stdout.flush()   # here, where a reader that left is not an error
@@ -170,8 +179,8 @@ def _has_fd(stream) -> bool:
         return False
 
 
-def _main(argv: list[str] | None) -> int:
-    with _Signals() as signals:
+def _main(argv: list[str] | None, program: bool = False) -> int:
+    with _Signals(restore=not program) as signals:
         try:
             try:
                 try:

@@ -1,5 +1,4 @@
-import sys
+"""``python -m suspension_sim.cli``: the ``suspension-sim`` command."""
+from .._entry import program
 
-from . import main
-
-sys.exit(main())
+program()
