@@ -268,3 +268,14 @@ def test_ctrl_c_on_a_pool_is_one_line_exit_130_no_worker_traceback_and_resume_is
     assert again.returncode == 0, again.stderr
     assert f"{len(kept) - 1} resumed" in again.stdout
     assert results.read_bytes() == reference
+
+
+@pytest.mark.parametrize("flag, value, message", [
+    ("--workers", "0", "--workers must be in [1, 256], got 0"),
+    ("--workers", "100000", "--workers must be in [1, 256], got 100000"),
+    ("--worst", "100000", "--worst: must be <= 1000, got 100000"),
+])
+def test_bad_counts_on_the_command_line_are_one_line(tmp_path, capsys, flag, value, message):
+    path = campaign(tmp_path, BASE)
+    code = main(["campaign", str(path), "-q", "--no-plots", flag, value, "-o", str(tmp_path / "out")])
+    assert code == 2 and capsys.readouterr().err.strip() == f"error: {message}"

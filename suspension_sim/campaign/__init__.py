@@ -9,7 +9,11 @@ A campaign file (TOML, every key checked; paths relative to the file)::
     # [controller] (start, delay, noise), [[fault]]; with a base scenario they override its keys
     # ([physics] is below: its scalars override the base's, its lists are sweeps)
     controllers = ["../controllers/thesis_full_h2gc_50.json",   # artifacts (.json)
-                   "../controllers/thesis_half_hinfgc_20.toml"] # or design specs (.toml): synthesized once
+                   "../controllers/thesis_half_hinfgc_20.toml", # or design specs (.toml): synthesized once
+                   "my_gain.npz",                               # controllers designed elsewhere (.npz, .mat,
+                                                                # the .json `suspension-sim import` writes)
+                   {kind = "callable", target = "my_module:factory", inputs = ["x1", "x2"], unit = "N",
+                    sign = 1}]                                  # or a [controller] table: lti, callable, skyhook
     baselines = true          # add "passive" and the model's LQR artifact (controllers/<model>_lqr.json)
     seed = 0                  # interior samples
     worst_logs = 0            # MCAP logs of each controller's N worst runs, in DIR/worst/ (see below)
@@ -37,6 +41,15 @@ A campaign file (TOML, every key checked; paths relative to the file)::
     travel_limits = [true]
     tyre = ["point", "ring"]  # the tyre tier (suspension_sim.tyres)
 
+Every value is checked as the file is read: counts are integers with upper bounds (``interior`` and
+every sweep's length at most 1e6, ``worst_logs`` at most :data:`~.parse.MAX_WORST_LOGS`, the whole
+campaign at most :data:`~.parse.MAX_SIMULATIONS` simulations), factors and fault levels finite and in
+range (``scale`` and ``beyond`` factors in (0, 1e6], efficiencies in [0, 1], times in [0, 1e6] s), every
+point's parameters within their physical range.  The size of one batch (its records and MuJoCo steps
+over all points) is estimated before a point is drawn, against :mod:`suspension_sim.budget`'s limit
+(``suspension-sim --max-values N``).  A controller designed elsewhere (``lti``, ``callable``) is built on
+the nominal model when the file is read, so a wrong signal name is an error before anything runs.
+
 Every combination of (controller, road, fault, physics) is one **batch**:
 one :func:`~suspension_sim.runner.run_batch` call over all parameter points
 (one MuJoCo ``Batch``, per-simulation models through ``set_models``).
@@ -46,6 +59,11 @@ for the fixed columns; then ``param_<name>`` for every swept parameter and
 ``road_<key>`` for every swept road key).  Rows are appended batch by batch,
 each with its ``job`` key (a hash of everything that defines the
 simulation), so an interrupted campaign rerun skips the finished batches.
+An append is all or nothing (a full disk cuts it back to the rows before
+it, a torn last line is never read); the summaries, plots and
+``report.html`` are written atomically (:mod:`suspension_sim.files`).
+Local workers ignore SIGINT: Ctrl-C is handled by the parent alone (one
+line, exit 130) and terminates the pool.
 
 The LMI bound against the measured cost: for an artifact designed with the
 step change of variables (``disturbance = "step"``) on a step road whose

@@ -10,6 +10,8 @@ from .. import live
 from ..runner import ENGINES
 from .inputs import resolve
 
+MAX_WORKERS = 256   # local processes: far past the cores of one machine
+
 
 def register(sub) -> None:
     p = sub.add_parser("campaign", help="run a robustness campaign (controllers x points x roads x faults)")
@@ -37,8 +39,8 @@ def register(sub) -> None:
 def run(args) -> int:
     from ..errors import SuspensionSimError
 
-    if args.workers is not None and args.workers < 1:
-        raise SuspensionSimError(f"--workers must be >= 1, got {args.workers}")
+    if args.workers is not None and not 1 <= args.workers <= MAX_WORKERS:
+        raise SuspensionSimError(f"--workers must be in [1, {MAX_WORKERS}], got {args.workers}")
     if args.html and args.no_plots:
         raise SuspensionSimError("--html needs the plots: drop --no-plots", key="--html")
     path = resolve(args.campaign, ("campaigns",))[0]
