@@ -19,4 +19,15 @@ def program() -> None:
     for s in (signal.SIGINT, signal.SIGTERM):
         signal.signal(s, _early)
     from .cli import main
-    sys.exit(main())
+    code = main()
+    if code in (128 + signal.SIGINT, 128 + signal.SIGTERM):
+        # Interrupted (its files are written or discarded by now).  CPython ends a process by killing
+        # itself with SIGINT (exit -2) when a KeyboardInterrupt once escaped code that an extension module
+        # ran through PyRun_String during its import, even if the program caught it later: leave directly.
+        for stream in (sys.stdout, sys.stderr):
+            try:
+                stream.flush()
+            except (OSError, ValueError):
+                pass
+        os._exit(code)
+    sys.exit(code)
