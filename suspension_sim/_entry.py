@@ -24,6 +24,8 @@ def program() -> None:
         # Interrupted (its files are written or discarded by now).  CPython ends a process by killing
         # itself with SIGINT (exit -2) when a KeyboardInterrupt once escaped code that an extension module
         # ran through PyRun_String during its import, even if the program caught it later: leave directly.
+        import gc
+        gc.collect()   # what the command left (a terminated pool's semaphores) is finalized first
         for stream in (sys.stdout, sys.stderr):
             try:
                 stream.flush()
