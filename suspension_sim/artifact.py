@@ -59,6 +59,16 @@ class Artifact:
         return np.array(self.K, dtype=float)
 
     @property
+    def seed_sign(self) -> str | None:
+        """Where the seed writes the gain with the other sign: one line giving it in the seed's sign, else
+        None.  Every command shows ``K`` as ours (``u = K x``, or ``u = K y``) and this once beside it."""
+        theirs = self.details.get("K_paper_convention") if isinstance(self.details, dict) else None
+        if theirs is None:
+            return None
+        rows = "; ".join(", ".join(f"{v:.6g}" for v in row) for row in np.atleast_2d(np.asarray(theirs, float)))
+        return f"the paper writes u = -K y, so in its sign K = [{rows}]"
+
+    @property
     def output_feedback(self) -> bool:
         return self.measured is not None
 

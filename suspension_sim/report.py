@@ -356,7 +356,8 @@ def _controller_blocks(doc: Document, r: Report) -> None:
     if len(acts) != K.shape[0]:
         acts = [f"output {i + 1}" for i in range(K.shape[0])]
     doc.table(["u \\ y", *cols], [[a, *(f"{v:.6g}" for v in row)] for a, row in zip(acts, K)],
-              caption="gain K as stored in the artifact (u = K y; y the measured outputs, or the state)",
+              caption="gain K as stored in the artifact (u = K y; y the measured outputs, or the state)"
+              + (f"; {art.seed_sign}" if art.seed_sign else ""),
               name="gain")
 
 

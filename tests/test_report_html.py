@@ -63,3 +63,27 @@ def test_html_report_renders_every_figure_and_table(tmp_path, capsys):
     assert tables["metrics"][0] == 1 + 3                              # header + nominal and two vertices
     assert "[model.uncertainty]" in text and "thesis_quarter_lqr" in text   # the scenario and the controller
     assert "vertex_" not in text
+
+
+def test_one_sign_across_commands_with_the_seeds_once_beside_it(tmp_path, capsys):
+    """The bench's SOF gain: ours (u = K y) is [-2066.18, -77.62] in synth, report and reproduce alike; the
+    paper's own sign (u = -K y, K = [2066.18, 77.62]) is printed once beside it, named as the paper's."""
+    from suspension_sim import resources
+    from suspension_sim.artifact import load_artifact
+    from suspension_sim.cli.synth import summary
+    art = load_artifact(resources.folder("controllers") / "paper_bench_sof.json")
+    assert art.K[0][0] == pytest.approx(-2066.18, abs=0.01)
+    text = summary(art)
+    assert "K (u = K y)" in text and "-2066.18" in text
+    assert len(re.findall(r"(?<![-\d.])2066\.18", text)) == 1 and "the paper writes u = -K y" in text
+    scenario = (resources.folder("scenarios") / "bench_sof_15s.toml").read_text()
+    scenario = scenario.replace("duration = 15.0", "duration = 0.2").replace(
+        'path = "../controllers/', f'path = "{resources.folder("controllers")}/')
+    (tmp_path / "b.toml").write_text(scenario)
+    assert main(["run", str(tmp_path / "b.toml"), "-o", str(tmp_path / "b.mcap"), "-q"]) in (0, 1)
+    assert main(["report", str(tmp_path / "b.mcap"), "-o", str(tmp_path / "r"), "--html"]) == 0
+    html = (tmp_path / "r" / "report.html").read_text()
+    gain = html[html.index('data-name="gain"'):]
+    gain = gain[:gain.index("</table>")]
+    assert "-2066.18" in gain and "u = K y" in gain
+    assert len(re.findall(r"(?<![-\d.])2066\.18", gain)) == 1 and "the paper writes u = -K y" in gain

@@ -50,6 +50,8 @@ def summary(a) -> str:
     else:
         lines.append("K (u = K " + ("y)" if a.output_feedback else "x)"))
         lines += ["            " + "  ".join(f"{x: .6g}" for x in row) for row in a.K]
+        if a.seed_sign:
+            lines.append(f"            ({a.seed_sign})")
     for i, (p, n) in enumerate(zip(a.vertices, a.vertex_norms)):
         label = ", ".join(f"{k}={val:.4g}" for k, val in p.items()) or "nominal"
         lines.append(f"vertex {i + 1:2d}   {n:.6g}   ({label})" if isinstance(n, float) else f"vertex {i + 1:2d}   {n}")
