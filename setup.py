@@ -12,7 +12,7 @@ the runner uses its numpy loop on ``mujoco.batch.Batch`` instead.
 """
 from setuptools import Extension, find_namespace_packages, setup
 
-PATTERNS = ("*.xml", "*.md", "*.toml", "*.json", "*.csv", "LICENSE", "CHANGELOG.md", "*.png", "*.stl", "*.obj")
+PATTERNS = ("*.xml", "*.md", "*.toml", "*.json", "*.npz", "*.csv", "LICENSE", "CHANGELOG.md", "*.png", "*.stl", "*.obj")
 
 setup(
     # every folder under suspension_sim/data (links followed) is a package to setuptools,

@@ -306,38 +306,49 @@ def failure_rows(progress=print) -> list[Row]:
 
 
 FAILURE_SCENARIO = "full_bump_td_failed.toml"
+PRINTED_FAILURE_SCENARIO = "full_bump_td_failed_printed_h2.toml"
 
 
 def mujoco_failure_rows(progress=print) -> list[Row]:
     """The MuJoCo runs of ``scenarios/full_bump_td_failed.toml`` (td failed from t = 0, asymmetric bump at
-    70 km/h) with its H2 guaranteed-cost gain and with LQR, through ``suspension-sim run`` (a subprocess:
-    reproduce itself never imports MuJoCo)."""
-    scenario = resources.folder("scenarios") / FAILURE_SCENARIO
+    70 km/h) with its H2 guaranteed-cost gain and with LQR, and of ``full_bump_td_failed_printed_h2.toml``
+    (the thesis's printed td-failed H2 gain as an imported static LTI controller), through
+    ``suspension-sim run`` (a subprocess: reproduce itself never imports MuJoCo)."""
+    folder = resources.folder("scenarios")
+    scenario = folder / FAILURE_SCENARIO
     text = scenario.read_text()
     lqr_text, n = re.subn(r'(?m)^path = ".*"$', f'path = "{CONTROLLERS / "thesis_full_lqr.json"}"', text)
     if n != 1:
         raise SuspensionSimError("expected one controller path", file=str(scenario), key="controller.path")
     rows = []
+    stable = 'stable ("continues to guarantee stability")'
     with tempfile.TemporaryDirectory() as tmp:
-        variants = (("H2 guaranteed cost ±50%", scenario), ("LQR", Path(tmp) / "td_failed_lqr.toml"))
-        variants[1][1].write_text(lqr_text)
-        for label, path in variants:
-            progress(f"MuJoCo: {FAILURE_SCENARIO}, {label}")
+        variants = (("printed td-failed H2 gain (imported LTI)", folder / PRINTED_FAILURE_SCENARIO, stable),
+                    ("our H2 guaranteed cost ±50%", scenario, "(H2 design: stable)"),
+                    ("our LQR", Path(tmp) / "td_failed_lqr.toml", 'unstable ("destabilizes")'))
+        variants[2][1].write_text(lqr_text)
+        for label, path, claim in variants:
+            progress(f"MuJoCo: {path.name}, {label}")
             out = Path(tmp) / "metrics.json"
+            out.unlink(missing_ok=True)
             proc = subprocess.run([sys.executable, "-m", "suspension_sim", "run", str(path), "-q",
                                    "-o", str(Path(tmp) / "run.mcap"), "--json", str(out)],
                                   capture_output=True, text=True)
-            if proc.returncode != 0:
+            if proc.returncode != 0 and not out.exists():
                 rows.append(ours_only(f"MuJoCo, td failed, {label}", "run failed", proc.stderr.strip()[-200:]))
                 continue
             m = json.loads(out.read_text())["simulations"][0]
-            rows.append(Row(f"MuJoCo, td failed, {label}", "stable" if label != "LQR" else "unstable",
-                            "bounded over 3 s" if m["status"] == "ok" else m["status"], None, OURS_ONLY if label != "LQR" or m["status"] != "ok" else DIFFERS,
-                            f"3 s over the bump: peak travel {1e3 * m['peak_travel']:.1f} mm "
+            bounded = m["status"] == "ok"
+            verdict = DIFFERS if claim.startswith("unstable") and bounded else OURS_ONLY
+            rows.append(Row(f"MuJoCo, td failed, {label}", claim,
+                            "bounded over 3 s" if bounded else m["status"], None, verdict,
+                            f"{path.name}, 3 s over the bump: peak body acceleration "
+                            f"{m['peak_body_acceleration']:.3g} m/s^2, peak travel {1e3 * m['peak_travel']:.1f} mm "
                             f"(stops at {1e3 * m['travel_limit']:.0f}), tyre deflection "
                             f"{1e3 * m['peak_tyre_deflection']:.1f} mm, lift-off {m['lift_off_time']:.3f} s, "
-                            f"peak force {m['peak_actuator_force']:.0f} N; roll and pitch are in the MCAP log "
-                            "(suspension-sim report), not compared here"))
+                            f"peak dynamic force {m['peak_actuator_force']:.0f} N"
+                            + ("; bounded, not proven stable: its linear loop is marginal (above)"
+                               if bounded and claim == stable else "")))
     return rows
 
 

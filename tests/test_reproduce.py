@@ -93,6 +93,31 @@ def test_td_failure_printed_h2_gain_leaves_the_td_wheel_on_the_imaginary_axis():
     assert rows["H2 design with td failed (Thm 3.5.2, no uncertainty)"].ours == "infeasible"
     assert rows["printed td-failed H2 gain, td failed: closed loop"].ours.startswith("marginal: ±70.31j")
     assert rows["our LQR gain (thesis_full_lqr), td failed: closed loop"].verdict == DIFFERS
+    # the printed gain in MuJoCo (an imported static LTI controller), beside our H2 GC and LQR
+    printed = rows["MuJoCo, td failed, printed td-failed H2 gain (imported LTI)"]
+    assert printed.published.startswith("stable") and printed.ours == "bounded over 3 s", printed
+    assert "full_bump_td_failed_printed_h2.toml" in printed.note and "peak body acceleration" in printed.note
+    assert "not proven stable" in printed.note
+    assert {"MuJoCo, td failed, our H2 guaranteed cost ±50%", "MuJoCo, td failed, our LQR"} <= set(rows)
+    lqr = rows["MuJoCo, td failed, our LQR"]
+    assert lqr.published.startswith("unstable") and (lqr.verdict == DIFFERS) == (lqr.ours == "bounded over 3 s")
+
+
+def test_the_printed_td_failed_gain_ships_as_a_static_lti_controller():
+    """controllers/thesis_full_h2_td_failed_printed.npz is the thesis's printed gain (published.py), D only,
+    measuring the states by name, u = K x in N; the shipped scenario runs it with td failed."""
+    import tomllib
+    from suspension_sim import imported, resources
+    c = imported.load(resources.folder("controllers") / "thesis_full_h2_td_failed_printed.npz")
+    p = THESIS["full"]["h2_td_failed"]
+    assert np.array_equal(c.D, printed_full_gain(p["K"], p["scale"], p["sign"]))
+    assert c.A.shape == (0, 0) and c.unit == "N" and c.sign == 1
+    assert c.inputs == ("y_de", "y_dd", "y_te", "y_td", "y_c", "theta", "psi",
+                        "dy_de", "dy_dd", "dy_te", "dy_td", "dy_c", "dtheta", "dpsi")
+    assert c.outputs == ("de", "dd", "te", "td") and not c.D[3].any()     # td's row printed as zeros
+    s = tomllib.loads((resources.folder("scenarios") / "full_bump_td_failed_printed_h2.toml").read_text())
+    assert s["controller"] == {"kind": "lti", "path": "../controllers/thesis_full_h2_td_failed_printed.npz"}
+    assert s["fault"] == [{"actuator": "td", "time": 0.0, "efficiency": 0.0}]
 
 
 def test_table_text_is_aligned_and_markdown_has_every_row():
