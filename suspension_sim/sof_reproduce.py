@@ -29,7 +29,8 @@ def paper_rows(progress=print, tune: bool = True) -> list[Row]:
                       "certified: verification computed the exact worst-case cost "
                       f"{art.verification.worst_true_norm:.4g} <= beta on every vertex and sample"),
         compare_gain("K (u = K y)", -np.array([PAPER["K"]]), np.array(art.K), 0.01,
-                     "the paper writes u = -K y with K = [2500.8, 87.57]"),
+                     "in the paper's sign (u = -K y): ours K = ["
+                     + ", ".join(f"{v:.2f}" for v in -np.array(art.K)[0]) + "]"),
         ours_only("true worst-case cost of our K", art.verification.worst_true_norm,
                   "max over plant vertices and the 16 initial-condition vertices of x0'Px0"),
         ours_only("simulated peak |x1| of our K", art.verification.evidence["peaks"]["x1"],

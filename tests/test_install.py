@@ -50,7 +50,7 @@ def test_wheel_carries_the_models_and_data(wheel):
         assert f"suspension_sim/data/mjcf/{model}/scene.xml" in names
     shipped = {p.name for p in (REPO / "scenarios").glob("*.toml")}
     assert shipped and all(f"suspension_sim/data/scenarios/{n}" in names for n in shipped)
-    controllers = {p.name for p in (REPO / "controllers").iterdir() if p.suffix in (".toml", ".json")}
+    controllers = {p.name for p in (REPO / "controllers").iterdir() if p.suffix in (".toml", ".json", ".npz")}
     assert all(f"suspension_sim/data/controllers/{n}" in names for n in controllers)
     assert "suspension_sim/data/layouts/suspension_sim.foxglove.json" in names
 
