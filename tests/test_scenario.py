@@ -336,9 +336,13 @@ def test_shipped_scenario_runs(name):
         (fault,) = data["fault"]
         i = r.models[0].actuators.index(fault["actuator"])
         assert fault["efficiency"] == 0.0 and fault["time"] == 0.0
-        # The failed strut only ever holds its static force; the controller still commands it.
+        # The failed strut only ever holds its static force; the controller still commands it (but for the
+        # thesis's printed td-failed gain, designed without td: its td row is zero).
         assert np.array_equal(tr.ctrl[:, :, i], np.broadcast_to(tr.ctrl[:, :1, i], tr.ctrl[:, :, i].shape))
-        assert np.abs(tr.command[:, :, i]).max() > 0
+        if "printed" in name:
+            assert not tr.command[:, :, i].any()
+        else:
+            assert np.abs(tr.command[:, :, i]).max() > 0
         healthy = [j for j in range(len(r.models[0].actuators)) if j != i]
         assert np.ptp(tr.ctrl[:, :, healthy], axis=1).min() > 0
 
