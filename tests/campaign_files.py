@@ -5,11 +5,18 @@ import csv
 from pathlib import Path
 
 
-def quarter_campaign(controllers: list[str], duration: float, points: str) -> str:
+def quarter_campaign(controllers: list[str], duration: float, points: str, header: str = "") -> str:
     """A campaign file on the quarter car's 2 cm step, without baselines; ``points`` is its [points] body."""
     names = ", ".join(f'"{c}"' for c in controllers)
-    return f'''controllers = [{names}]
+    return quarter_campaign_toml(f"[{names}]", duration, points, header)
+
+
+def quarter_campaign_toml(controllers: str, duration: float, points: str, header: str = "") -> str:
+    """The same, with ``controllers`` as TOML (a list that may hold inline tables) and ``header`` lines
+    (such as ``worst_logs = 1``) before [model]."""
+    return f'''controllers = {controllers}
 baselines = false
+{header.strip()}
 [model]
 name = "thesis-quarter"
 [road]

@@ -16,26 +16,14 @@ from pathlib import Path
 
 import pytest
 
+from campaign_files import quarter_campaign
 from suspension_sim import budget
 from suspension_sim.cli import main
 
 REPO = Path(__file__).resolve().parents[1]
 LQR = REPO / "controllers" / "thesis_quarter_lqr.json"
 
-BASE = f'''controllers = ["{LQR}"]
-baselines = false
-[model]
-name = "thesis-quarter"
-[road]
-kind = "step"
-amplitude = 0.02
-[timing]
-control_step = 1e-3
-duration = 0.2
-[points]
-uncertainty = {{M_s = 0.2}}
-interior = 2
-'''
+BASE = quarter_campaign([str(LQR)], 0.2, "uncertainty = {M_s = 0.2}\ninterior = 2")
 
 
 def campaign(tmp_path: Path, text: str) -> Path:

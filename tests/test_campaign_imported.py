@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from campaign_files import read
+from campaign_files import quarter_campaign_toml, read
 from suspension_sim import campaign as cp, imported
 from suspension_sim.artifact import load_artifact
 from suspension_sim.cli import main
@@ -24,21 +24,9 @@ from suspension_sim.errors import SuspensionSimError
 REPO = Path(__file__).resolve().parents[1]
 LQR = REPO / "controllers" / "thesis_quarter_lqr.json"
 
-CAMPAIGN = '''controllers = {controllers}
-baselines = false
-worst_logs = 1
-[model]
-name = "thesis-quarter"
-[road]
-kind = "step"
-amplitude = 0.02
-[timing]
-control_step = 1e-3
-duration = 0.3
-[points]
-uncertainty = {{M_s = 0.2}}
-interior = 1
-'''
+def campaign_text(controllers: str) -> str:
+    """A small campaign over ``controllers`` (TOML), with one worst-run log."""
+    return quarter_campaign_toml(controllers, 0.3, "uncertainty = {M_s = 0.2}\ninterior = 1", "worst_logs = 1")
 
 
 @pytest.fixture
@@ -61,7 +49,7 @@ def gains(tmp_path):
 
 def test_imported_lti_controllers_run_as_the_same_law_as_the_artifact(gains, capsys):
     path = gains / "c.toml"
-    path.write_text(CAMPAIGN.format(controllers='["lqr_artifact.json", "lqr_lti.json", '
+    path.write_text(campaign_text('["lqr_artifact.json", "lqr_lti.json", '
                                                 '{kind = "lti", path = "lqr_npz.npz"}]'))
     c = cp.load_campaign(path)
     assert [(x.name, x.kind) for x in c.controllers] == [("lqr_artifact", "artifact"), ("lqr_lti", "lti"),
@@ -133,7 +121,7 @@ def test_bad_imported_controllers_are_one_line(tmp_path, capsys, table, key, mes
     np.savez(tmp_path / "k.npz", D=a.gain, inputs=np.array(a.states), outputs=np.array(a.actuators), unit="N",
              sign=1)
     path = tmp_path / "c.toml"
-    path.write_text(CAMPAIGN.format(controllers=f"[{table}]"))
+    path.write_text(campaign_text(f"[{table}]"))
     with pytest.raises(SuspensionSimError) as err:
         cp.load_campaign(path)
     assert err.value.key == key and message in err.value.message

@@ -23,6 +23,7 @@ from pathlib import Path
 
 import pytest
 
+from campaign_files import quarter_campaign
 from scenario_files import REPO, artifact, lift_off
 from suspension_sim.log import read_log
 
@@ -142,22 +143,9 @@ def setup(tmp_path_factory):
     """The inputs, and one finished output of each command to be interrupted over."""
     root = tmp_path_factory.mktemp("interrupts")
     (root / "s.toml").write_text(lift_off("interrupt harness", 0.5, 3.0))
-    (root / "c.toml").write_text(f'''controllers = ["{REPO / "controllers" / "thesis_quarter_lqr.json"}"]
-baselines = false
-worst_logs = 1
-[model]
-name = "thesis-quarter"
-[road]
-kind = "step"
-amplitude = 0.02
-[timing]
-control_step = 1e-3
-duration = 1.0
-[points]
-uncertainty = {{M_s = 0.2, M_c = 0.2}}
-vertices = true
-interior = 4
-''')
+    lqr = str(REPO / "controllers" / "thesis_quarter_lqr.json")
+    (root / "c.toml").write_text(quarter_campaign([lqr], 1.0, "uncertainty = {M_s = 0.2, M_c = 0.2}\n"
+                                                  "vertices = true\ninterior = 4", "worst_logs = 1"))
     commands = {
         "run": (["run", str(root / "s.toml"), "-q", "-o", "run.mcap"], _check_run),
         "synth": (["synth", str(REPO / "controllers" / "thesis_quarter_youla.toml"), "-o", "a.json"],

@@ -17,6 +17,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from campaign_files import quarter_campaign
 from scenario_files import artifact, quarter_step
 from suspension_sim import campaign as cp
 from suspension_sim import timestep
@@ -246,22 +247,7 @@ def test_replay_uses_the_logged_step_not_a_new_choice(tmp_path, with_choice):
 def test_a_campaign_worst_log_runs_at_its_batchs_step():
     """A worst-run log re-simulates one point alone: it must run at the step its batch ran at (chosen
     from every point), and says so in its scenario."""
-    text = '''controllers = ["passive"]
-baselines = false
-[model]
-name = "thesis-quarter"
-[road]
-kind = "step"
-amplitude = 0.02
-[timing]
-control_step = 1e-3
-duration = 0.1
-[points]
-nominal = true
-vertices = false
-[points.beyond]
-M_s = [0.01]
-'''
+    text = quarter_campaign(["passive"], 0.1, "nominal = true\nvertices = false\n[points.beyond]\nM_s = [0.01]")
     c = cp.parse_campaign(tomllib.loads(text), name="tiny")
     j = cp.jobs(c)[0]
     nominal = next(i for i, p in enumerate(j.points) if p.kind == "nominal")
