@@ -469,18 +469,22 @@ def _parse_square(table: Table, wheels: WheelGeometry, base_dir: Path) -> Road:
     return SquareRoad(amplitude, frequency, lag, time, symmetric, wheels.n)
 
 
+def _front_time(table: Table, speed: float) -> float:
+    """When the obstacle reaches the front axle: ``time`` (s), or ``start`` (m ahead) at ``speed``."""
+    if table.has("start") and table.has("time"):
+        raise table.error("time", "give start or time, not both")
+    if table.has("time"):
+        return _number(table, "time", minimum=0.0)
+    return _number(table, "start", 1.0, minimum=0.0) / speed
+
+
 def _parse_bump(table: Table, wheels: WheelGeometry, base_dir: Path) -> Road:
     amplitude = _number(table, "amplitude")
     speed = _speed(table, required=True)
     length = _number(table, "length", 2.0, minimum=0.0, strict=True)
     width = _number(table, "width", 0.5, minimum=0.0, strict=True)
     side = table.get("side", str, "left", choices=("left", "right", "both"))
-    if table.has("start") and table.has("time"):
-        raise table.error("time", "give start or time, not both")
-    if table.has("time"):
-        front = _number(table, "time", minimum=0.0)
-    else:
-        front = _number(table, "start", 1.0, minimum=0.0) / speed
+    front = _front_time(table, speed)
     under = _under_bump(np.asarray(wheels.y, dtype=float), side, width)
     info = {"amplitude": amplitude, "width": width, "side": side,
             "wheels_under": [n for n, u in zip(wheels.names, under) if u]}
@@ -497,12 +501,7 @@ def _parse_cleat(table: Table, wheels: WheelGeometry, base_dir: Path, pothole: b
     length = _number(table, "length", 0.1, minimum=0.0, strict=True)
     side = table.get("side", str, "both", choices=("left", "right", "both"))
     width = _number(table, "width", 0.5, minimum=0.0, strict=True)
-    if table.has("start") and table.has("time"):
-        raise table.error("time", "give start or time, not both")
-    if table.has("time"):
-        front = _number(table, "time", minimum=0.0)
-    else:
-        front = _number(table, "start", 1.0, minimum=0.0) / speed
+    front = _front_time(table, speed)
     under = _under_bump(np.asarray(wheels.y, dtype=float), side, width)
     info = {"height": height, "side": side, "width": width,
             "wheels_under": [n for n, u in zip(wheels.names, under) if u]}
