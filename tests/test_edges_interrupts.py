@@ -27,8 +27,7 @@ from campaign_files import quarter_campaign
 from scenario_files import REPO, artifact, lift_off
 from suspension_sim.log import read_log
 
-pytestmark = [pytest.mark.harness,
-              pytest.mark.xfail(reason="#12 is not finished: the value checks in scenario.py, the campaign package and runner.py are not applied yet, so this harness still finds tracebacks (its message counts them)", strict=False)]
+pytestmark = [pytest.mark.harness]
 
 SIGNALS = (signal.SIGINT, signal.SIGTERM)
 CODES = {signal.SIGINT: 130, signal.SIGTERM: 143}
