@@ -212,7 +212,7 @@ def handling(tr, models, pr, table, names, phases):
     w = _worst(dlr)
     panels = []
     for j, c in enumerate(corners):
-        lines = [(-static[w, j], f"lift-off (tyre unloaded, minus the static deflection) of the worst run", LIFT_OFF)]
+        lines = [(-static[w, j], "lift-off (tyre unloaded, minus the static deflection) of the worst run", LIFT_OFF)]
         if w != 0 and not np.isclose(static[0, j], static[w, j]):
             lines.append((-static[0, j], "lift-off of the nominal", "tab:cyan"))
         panels.append(Panel(corner_name(c), tr.t, defl[:, :, j], w,
@@ -381,7 +381,7 @@ def singular_values(log, names):
     ax.semilogx(freqs, db(sigma[w]), color=HIGHLIGHT, lw=1.3, zorder=4,
                 label=f"worst peak {peak:.4g} ({db(peak):.1f} dB) at {freqs[np.argmax(sigma[w])]:.3g} Hz: {names[w]}")
     ins = ", ".join(input_name(x) for x in wnames)
-    ax.set_title(f"largest singular value, all road inputs -> all of z", fontsize=8)
+    ax.set_title("largest singular value, all road inputs -> all of z", fontsize=8)
     ax.set_xlabel("frequency (Hz)")
     ax.set_ylabel("gain (dB)")
     colours = plt.get_cmap("tab20").colors

@@ -86,20 +86,6 @@ GAIN_RULE = ("gains (ours u = K x; the thesis prints -K): every entry rounded to
              "quarter-car LQR gain by 1.9e-4 of its largest entry")
 
 
-def thesis_order(polytope, model: str) -> list[int] | None:
-    """Indices of our vertices in the thesis's printed order (None if unknown)."""
-    order = VERTEX_ORDER.get(model)
-    if order is None:
-        return None
-    ours = polytope.vertices()
-    levels = [(name, polytope.bounds[name] if end == "low" else polytope.bounds[name][::-1]) for name, end in order]
-    index = []
-    for combo in itertools.product(*(vals for _, vals in levels)):
-        point = dict(zip((n for n, _ in levels), combo))
-        index.append(next(i for i, v in enumerate(ours) if all(v[k] == point[k] for k in point)))
-    return index
-
-
 def table_rows(label: str, ours: list[float], published: list[float], order, printed: Printed,
                note: str) -> list[Row]:
     """Vertex-by-vertex rows (nominal last).  Without a known order, sorted values are compared."""

@@ -579,7 +579,7 @@ def read_csv_road(path: Path, wheels: WheelGeometry) -> TableRoad:
     rows = _csv_rows(path)
     if not rows:
         raise SuspensionSimError("empty file, expected a header row: t, then heights", file=str(path))
-    (header_line, header), data = rows[0], rows[1:]
+    (_, header), data = rows[0], rows[1:]
     order = _csv_columns(path, [h.strip() for h in header], wheels)
     if not data:
         raise SuspensionSimError("no data rows after the header", file=str(path))

@@ -22,7 +22,6 @@ def run(args) -> int:
     log = read_log(args.log, signals=False, verify=not args.quick)
     head = log.metadata.get("suspension_sim", {})
     sc = log.metadata.get("scenario", {})
-    rn = log.metadata.get("run", {})
     print(f"{args.log}: scenario {sc.get('name', '?')} ({sc.get('model', '?')}), "
           f"{len(log.slugs)} simulation(s), {log.duration:g} s, format version {head.get('format_version')}")
     print("topics:")

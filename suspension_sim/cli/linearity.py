@@ -1,7 +1,6 @@
 """``suspension-sim linearity SCENARIO.toml``: the step amplitude at which the loop stops being linear."""
 from __future__ import annotations
 
-import numpy as np
 
 from ..linearity import linear_limit, step_sweep
 from ..scenario import build_run, load_scenario

@@ -46,7 +46,6 @@ def state_scaling(sys: GeneralizedPlant, S: np.ndarray) -> np.ndarray:
     the H2 LMIs, so normalizing its diagonal makes ``X~`` near unit scale.
     Falls back to ``A``-balancing when LQR does not apply.
     """
-    n = sys.A.shape[0]
     try:
         Q, R, N = sys.C.T @ sys.C, sys.D.T @ sys.D, sys.C.T @ sys.D
         P = sla.solve_continuous_are(sys.A, sys.B2, Q, R, s=N)
