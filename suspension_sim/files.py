@@ -65,40 +65,44 @@ def cannot_write(path, exc: OSError) -> SuspensionSimError:
     return SuspensionSimError(f"cannot write ({exc.strerror or exc})", file=str(path))
 
 
-class AtomicFile:
-    """A temporary file next to ``path``; :meth:`commit` renames it into place, :meth:`discard` removes it.
+class AtomicPath:
+    """A temporary path next to ``path`` for a writer that opens files itself (by name: Foxglove's
+    ``open_mcap``, which writes from Rust): :meth:`commit` fsyncs it and renames it into place,
+    :meth:`discard` removes it.  As a context manager, commit on success, discard on any exception."""
 
-    Use it as a context manager (commit on success, discard on any exception),
-    or call the two methods yourself where the file outlives one block (an
-    MCAP writer).  ``mode`` and ``newline`` are as for :func:`open`.
-    """
-
-    def __init__(self, path: str | Path, mode: str = "wb", newline: str | None = None):
-        if "w" not in mode:
-            raise ValueError(f"AtomicFile writes whole files, got mode {mode!r}")
+    def __init__(self, path: str | Path):
         self.path = Path(path)
-        self.file: IO | None = None
         self.tmp: Path | None = None
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             with signals_held():   # an interrupt between mkstemp and remembering its name would leak it
                 fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".tmp", dir=self.path.parent)
                 self.tmp = Path(tmp)
-                self.file = (os.fdopen(fd, mode) if "b" in mode else
-                             os.fdopen(fd, mode, encoding="utf-8", newline=newline))
-            os.fchmod(fd, 0o666 & ~_umask())   # as open() would have made it, not mkstemp's 0600
+                self._opened(fd)
+            os.chmod(self.tmp, 0o666 & ~_umask())   # as open() would have made it, not mkstemp's 0600
         except OSError as exc:
             self.discard()
             raise cannot_write(self.path, exc) from None
 
+    def _opened(self, fd: int) -> None:
+        os.close(fd)   # the writer opens the path by name
+
+    def _sync(self) -> None:
+        fd = os.open(self.tmp, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+
+    def _close(self, quiet: bool) -> None:
+        """Close what this object holds open (nothing here); ``quiet``: ignore an ``OSError``."""
+
     def commit(self) -> Path:
         """Flush, fsync and rename into place; on failure the temporary file is removed."""
         try:
-            self.file.flush()
-            os.fsync(self.file.fileno())
+            self._sync()
             with signals_held():
-                self.file.close()
-                self.file = None
+                self._close(quiet=False)
                 os.replace(self.tmp, self.path)
                 self.tmp = None
         except OSError as exc:
@@ -113,73 +117,13 @@ class AtomicFile:
     def discard(self) -> None:
         """Remove the temporary file (the target is untouched); safe to call twice."""
         with signals_held():
-            if self.file is not None:
-                with contextlib.suppress(OSError):
-                    self.file.close()
-                self.file = None
+            self._close(quiet=True)
             if self.tmp is not None:
                 with contextlib.suppress(OSError):
                     os.unlink(self.tmp)
                 self.tmp = None
 
-    def __enter__(self) -> IO:
-        return self.file
-
-    def __exit__(self, kind, exc, tb) -> None:
-        if kind is None:
-            self.commit()
-            return
-        self.discard()
-        if isinstance(exc, OSError):
-            raise cannot_write(self.path, exc) from None
-
-
-class AtomicPath:
-    """A temporary path next to ``path`` for a writer that opens files itself (by name: Foxglove's
-    ``open_mcap``, which writes from Rust): :meth:`commit` fsyncs it and renames it into place,
-    :meth:`discard` removes it.  As a context manager, commit on success, discard on any exception."""
-
-    def __init__(self, path: str | Path):
-        self.path = Path(path)
-        self.tmp: Path | None = None
-        try:
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-            with signals_held():
-                fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".tmp", dir=self.path.parent)
-                self.tmp = Path(tmp)
-                os.close(fd)
-            os.chmod(self.tmp, 0o666 & ~_umask())
-        except OSError as exc:
-            self.discard()
-            raise cannot_write(self.path, exc) from None
-
-    def commit(self) -> Path:
-        try:
-            fd = os.open(self.tmp, os.O_RDONLY)
-            try:
-                os.fsync(fd)
-            finally:
-                os.close(fd)
-            with signals_held():
-                os.replace(self.tmp, self.path)
-                self.tmp = None
-        except OSError as exc:
-            self.discard()
-            raise cannot_write(self.path, exc) from None
-        except BaseException:
-            self.discard()
-            raise
-        _fsync_folder(self.path.parent)
-        return self.path
-
-    def discard(self) -> None:
-        with signals_held():
-            if self.tmp is not None:
-                with contextlib.suppress(OSError):
-                    os.unlink(self.tmp)
-                self.tmp = None
-
-    def __enter__(self) -> Path:
+    def __enter__(self):
         return self.tmp
 
     def __exit__(self, kind, exc, tb) -> None:
@@ -189,6 +133,44 @@ class AtomicPath:
         self.discard()
         if isinstance(exc, OSError):
             raise cannot_write(self.path, exc) from None
+
+
+class AtomicFile(AtomicPath):
+    """A temporary file next to ``path``, open as :attr:`file`; :meth:`commit` renames it into place,
+    :meth:`discard` removes it.
+
+    Use it as a context manager (commit on success, discard on any exception;
+    the block gets the open file), or call the two methods yourself where the
+    file outlives one block.  ``mode`` and ``newline`` are as for :func:`open`.
+    """
+
+    def __init__(self, path: str | Path, mode: str = "wb", newline: str | None = None):
+        if "w" not in mode:
+            raise ValueError(f"AtomicFile writes whole files, got mode {mode!r}")
+        self.file: IO | None = None
+        self._mode, self._newline = mode, newline
+        super().__init__(path)
+
+    def _opened(self, fd: int) -> None:
+        self.file = (os.fdopen(fd, self._mode) if "b" in self._mode else
+                     os.fdopen(fd, self._mode, encoding="utf-8", newline=self._newline))
+
+    def _sync(self) -> None:
+        self.file.flush()
+        os.fsync(self.file.fileno())
+
+    def _close(self, quiet: bool) -> None:
+        if self.file is None:
+            return
+        file, self.file = self.file, None
+        if quiet:
+            with contextlib.suppress(OSError):
+                file.close()
+        else:
+            file.close()
+
+    def __enter__(self) -> IO:
+        return self.file
 
 
 def _fsync_folder(folder: Path) -> None:
