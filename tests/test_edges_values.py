@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import copy
 import math
+import os
 
 import numpy as np
 import pytest
@@ -126,6 +127,22 @@ def test_physics_steps_are_budgeted_too(monkeypatch):
     assert error_of(lambda: build_run(s)) == (
         f"{FILE}: timing.duration: the run would take 2e+06 physics steps x 1 simulation(s) = 2e+06 MuJoCo "
         "steps, past the limit of 1e+06; raise it with --max-values N (or SUSPENSION_SIM_MAX_VALUES)")
+
+
+def test_max_values_holds_for_its_own_command_only(monkeypatch, tmp_path, capsys):
+    monkeypatch.delenv(budget.ENVIRONMENT, raising=False)
+    path = tmp_path / "q.toml"
+    path.write_text('[model]\nname = "thesis-quarter"\n[road]\nkind = "step"\namplitude = 0.02\n'
+                    f'[controller]\nkind = "artifact"\npath = "{LQR}"\n'
+                    "[timing]\ncontrol_step = 1e-3\nduration = 0.1\n")
+    out = str(tmp_path / "out.mcap")
+    assert main(["--max-values", "10", "run", str(path), "-q", "-o", out]) == 2
+    assert "past the limit of 10;" in capsys.readouterr().err
+    assert budget.ENVIRONMENT not in os.environ   # an in-process call leaves no limit behind
+    assert main(["run", str(path), "-q", "-o", out]) == 0
+    monkeypatch.setenv(budget.ENVIRONMENT, "123456789")
+    assert main(["--max-values", "10", "run", str(path), "-q", "-o", out]) == 2
+    assert os.environ[budget.ENVIRONMENT] == "123456789"   # the caller's own setting comes back
 
 
 def test_an_iso_8608_road_of_1e9_s_is_refused_before_it_is_generated(monkeypatch):

@@ -12,6 +12,7 @@ either a complete file or the previous one.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import errno
 import io
 import os
@@ -187,8 +188,8 @@ def _main(argv: list[str] | None, program: bool = False) -> int:
                     args = parser().parse_args(argv)
                 except SystemExit as exc:   # --help, --version, or a usage error (printed): its code
                     return exc.code if isinstance(exc.code, int) else EXIT_ERROR
-                _apply_limit(args)
-                code = signals.code(args.run(args))
+                with _limit_applied(args):
+                    code = signals.code(args.run(args))
             finally:
                 signals.ignore()
         except KeyboardInterrupt:
@@ -212,11 +213,23 @@ def _main(argv: list[str] | None, program: bool = False) -> int:
         return code
 
 
-def _apply_limit(args) -> None:
-    """``--max-values``: in the environment, so campaign workers (other processes) see it too."""
+@contextlib.contextmanager
+def _limit_applied(args):
+    """``--max-values``: in the environment, so campaign workers (other processes) see it too, for this
+    command only (an in-process ``main()`` call must not leave it to the next)."""
     from .. import budget
-    if args.max_values is not None:
-        os.environ[budget.ENVIRONMENT] = str(args.max_values)
+    if args.max_values is None:
+        yield
+        return
+    before = os.environ.get(budget.ENVIRONMENT)
+    os.environ[budget.ENVIRONMENT] = str(args.max_values)
+    try:
+        yield
+    finally:
+        if before is None:
+            os.environ.pop(budget.ENVIRONMENT, None)
+        else:
+            os.environ[budget.ENVIRONMENT] = before
 
 
 def _one_line(text: str) -> str:
