@@ -62,6 +62,9 @@ TYRES = ("point", "contact", "ring")
 RING_STIFFNESS = 100.0   # the ring's contact stiffness per contact, in units of K_p (quarter_car_ring.xml)
 RING_DAMPING = 0.1       # the ring's contact damping, as a fraction of critical at one contact
 RING_MAX_STEP = 2e-4     # s: the ring's mode, sqrt(n K_c / m_t) with n <= 5, is stable under RK4 up to here
+# rolling ring (PhysicsOptions.rolling): the car on a longitudinal slide, each ring on a spin hinge
+SURGE_ARMATURE = 1e7     # kg on the car's slide: its speed changes by the longitudinal impulse over this
+SPIN_INERTIA = 1.0       # kg m^2: a passenger car's wheel and tyre about its axle (typically 0.8-1.2)
 
 
 @dataclass(frozen=True)
@@ -127,6 +130,12 @@ class PhysicsOptions:
     speed : float or None
         Ring tier: the car's speed over the road (m/s), for roads that have
         none of their own (step, square, CSV); None takes the road's.
+    rolling : bool
+        Ring tier, thesis cars: the roads stay still and the car rolls over
+        them at ``speed`` (a longitudinal slide ``surge`` on the body, each
+        ring spinning on a hinge ``spin_<c>``, friction through its pair;
+        :func:`_set_rolling`); False moves the roads under a still car.
+        Needs ``speed`` (:func:`suspension_sim.tyres.run_physics` fills it in).
     """
 
     unilateral_tyre: bool = True
@@ -143,6 +152,7 @@ class PhysicsOptions:
     road_grid: float = 0.02
     road_length: float = 60.0
     speed: float | None = None
+    rolling: bool = False
 
 
 @dataclass(frozen=True)
@@ -302,6 +312,8 @@ def build_spec(model_name: str, values: Mapping[str, float] | None = None,
     _set_tyres(spec, model_name, lay, v, options, loads, g)
     ff = _set_struts(spec, model_name, lay, v, options, loads, springs)
     _set_antiroll(spec, model_name, v)
+    if options.rolling:
+        _set_rolling(spec, lay, options)
     key = spec.key("equilibrium")
     key.ctrl = np.r_[np.zeros(len(spec.actuators) - len(ff)), ff]
     if options.actuator_lag is not None:   # lag states start at the static force
@@ -336,6 +348,11 @@ def _set_options(spec: mujoco.MjSpec, o: PhysicsOptions) -> None:
     for key in ("road_grid", "road_length"):
         if not getattr(o, key) > 0:
             raise SuspensionSimError(f"must be > 0, got {getattr(o, key)!r}", key=f"physics.{key}")
+    if o.rolling and o.tyre != "ring":
+        raise SuspensionSimError(f"rolling = true needs tyre = \"ring\" (the car rolls on its rings), "
+                                 f"got {o.tyre!r}", key="physics.rolling")
+    if o.rolling and o.speed is None:
+        raise SuspensionSimError("rolling = true: give the car's speed (m/s)", key="physics.speed")
     if o.tyre != "point" and not o.unilateral_tyre:
         raise SuspensionSimError(f"a {o.tyre!r} tyre only pushes; unilateral_tyre = false needs the point tyre",
                                  key="physics.unilateral_tyre")
@@ -482,6 +499,67 @@ def _set_ring_tyres(spec, name, lay, v, o, loads, g) -> None:
             falling = float(d.qacc[m.jnt_dofadr[m.joint(_n("tread", c)).id]])
             road = spec.body(_n("road", c))
             road.pos = [road.pos[0], road.pos[1], road.pos[2] - m_t * falling / (touching * k_c)]
+
+
+def _set_rolling(spec, lay, o) -> None:
+    """Rolling ring: the car rolls forward over still roads at ``o.speed``, its rings spinning with friction.
+
+    * ``surge``, a slide along the world x axis, becomes the body's first
+      joint (a slide after the pitch hinge would move the car along its
+      pitched axis), with :data:`SURGE_ARMATURE`: a prescribed motion in
+      the limit of infinite longitudinal inertia; no actuator (the control
+      law's ctrl is untouched) and no new mode for RK4; it adds no inertia to
+      the vertical dofs, which are orthogonal to it at the equilibrium.
+    * ``spin_<c>``, a hinge about y at each ring's centre, after its tread
+      slide; the ring carries :data:`SPIN_INERTIA`.
+    * each pair ``tyre_<c>`` takes the friction of the default class
+      ``tyre_rolling`` (condim, friction, solreffriction); the cone is
+      elliptic (both in each ``*_ring.xml``'s README table).
+    * the keyframe starts rolling: ``surge`` at ``o.speed``, each ring at
+      ``o.speed / R_eff``, ``R_eff = R - delta / 2`` with ``delta`` its static
+      contact's penetration (MuJoCo's contact point is midway through it).
+    """
+    if lay.directory == "quanser_bench":
+        raise SuspensionSimError("the Quanser bench is a shaker rig: its plate only moves vertically, "
+                                 "nothing travels (rolling = true is for the thesis cars)", key="physics.rolling")
+    m0 = spec.compile()
+    key = spec.key("equilibrium")
+    qpos0 = {m0.joint(j).name: key.qpos[m0.jnt_qposadr[j]] for j in range(m0.njnt)}
+    body = spec.body("body")
+    held = [(j.name, j.type, np.array(j.axis)) for j in body.joints]
+    for j in held:
+        spec.delete(spec.joint(j[0]))
+    body.add_joint(name="surge", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[1.0, 0.0, 0.0], armature=SURGE_ARMATURE)
+    for name, kind, axis in held:
+        body.add_joint(name=name, type=kind, axis=axis)
+    friction = spec.find_default("tyre_rolling").pair
+    d0 = mujoco.MjData(m0)
+    mujoco.mj_resetDataKeyframe(m0, d0, mujoco.mj_name2id(m0, mujoco.mjtObj.mjOBJ_KEY, "equilibrium"))
+    mujoco.mj_forward(m0, d0)
+    spin = {}
+    for c in lay.corners:
+        tread = spec.body(_n("tread", c))
+        tread.add_joint(name=_n("spin", c), type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0.0, 1.0, 0.0])
+        tread.inertia = [SPIN_INERTIA / 2, SPIN_INERTIA, SPIN_INERTIA / 2]   # a thin ring's
+        pair = spec.pair(_n("tyre", c))
+        pair.condim, pair.friction, pair.solreffriction = friction.condim, friction.friction, friction.solreffriction
+        geom = m0.geom(_n("tyre", c)).id
+        depth = [-d0.contact.dist[j] for j in range(d0.ncon) if geom in (d0.contact.geom1[j], d0.contact.geom2[j])]
+        spin[_n("spin", c)] = o.speed / (float(m0.geom_size[geom, 0]) - np.mean(depth) / 2)
+    spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    m = spec.compile()
+    qpos, qvel = np.zeros(m.nq), np.zeros(m.nv)
+    for j in range(m.njnt):
+        qpos[m.jnt_qposadr[j]] = qpos0.get(m.joint(j).name, 0.0)
+        qvel[m.jnt_dofadr[j]] = spin.get(m.joint(j).name, 0.0)
+    qvel[m.jnt_dofadr[m.joint("surge").id]] = o.speed
+    key.qpos, key.qvel = qpos, qvel
+
+
+def surge_qpos(compiled: "CompiledModel") -> tuple[int, ...]:
+    """The qpos address of a rolling car's ``surge`` (its x, m), or none: a view riding with the car zeroes it."""
+    j = mujoco.mj_name2id(compiled.model, mujoco.mjtObj.mjOBJ_JOINT, "surge")
+    return (int(compiled.model.jnt_qposadr[j]),) if j >= 0 else ()
 
 
 def _set_struts(spec, name, lay, v, o, loads, springs) -> np.ndarray:

@@ -26,6 +26,7 @@ Example (every key; paths are relative to the scenario file)::
     tyre = "point"                    # or "contact", "ring" (suspension_sim.tyres)
     road_grid = 0.02                  # m, ring: the heightfield's spacing
     speed = 10.0                      # m/s, ring: the car's speed where the road has none
+    rolling = false                   # ring, thesis cars: the car rolls over still roads (.tyres)
     [actuator]
     force_limit = 3000.0              # N, MuJoCo forcerange
     rate_limit = 1e5                  # N/s, on the command
@@ -220,7 +221,8 @@ def _physics(t: Table, passive: bool, force_limit, lag) -> PhysicsOptions:
         integrator=t.get("integrator", str, "RK4", choices=("RK4", "Euler", "implicit", "implicitfast")),
         timestep=_timestep(t, 2e-4),
         tyre=t.get("tyre", str, d.tyre, choices=TYRES), road_grid=_positive(t, "road_grid", d.road_grid),
-        speed=_positive(t, "speed", None) if t.has("speed") else None)
+        speed=_positive(t, "speed", None) if t.has("speed") else None,
+        rolling=t.get("rolling", bool, d.rolling))
     t.done()
     return options
 

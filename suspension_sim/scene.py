@@ -33,6 +33,8 @@ from foxglove_schemas_protobuf.SceneEntityDeletion_pb2 import SceneEntityDeletio
 from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
 from google.protobuf import descriptor_pb2
 
+from .model import surge_qpos
+
 SCENE_RATE = 60.0          # Hz, minimum rate of the 3D topics
 BEHIND, AHEAD = 2.0, 4.0   # m of road drawn behind and ahead of each wheel
 DISPLAY_SPEED = 5.0        # m/s, the road's speed in the view where the road has none
@@ -333,8 +335,10 @@ def poses(compiled, tr, i: int, ticks: np.ndarray, data: mujoco.MjData | None = 
     d = mujoco.MjData(m) if data is None else data
     out = np.zeros((len(ticks), len(bodies), 7))
     qpos = tr.qpos[i]
+    surge = list(surge_qpos(compiled))   # a rolling car: the view rides with it, the road moving under it
     for j, k in enumerate(ticks):
         d.qpos[:] = qpos[k]
+        d.qpos[surge] = 0.0
         mujoco.mj_kinematics(m, d)
         out[j, :, :3] = d.xpos[bodies]
         out[j, :, 3:] = d.xquat[bodies]

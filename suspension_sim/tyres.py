@@ -20,6 +20,13 @@ moves and whose contact forces it reads (the ``tyre_force_<c>`` and
     out at ``x = s0 + v t``, so the wheel centre passes over exactly the
     point tier's heights; each physics step the strip is put where the
     wheel is at the middle of the step.
+``ring`` with ``rolling`` (:attr:`~suspension_sim.model.PhysicsOptions.rolling`)
+    The same strips stay still in the world, each placed once so that its
+    wheel starts over road position ``s0``; the car rolls forward at ``v``
+    on its ``surge`` slide, so the wheel is over ``s0 + v t`` (to the car's
+    measured speed deviation), and the contact sees the ring's real sliding
+    velocity: friction and wheel spin.  Nothing moves between physics
+    steps, so a control step is one ``nstep`` call.
 
 The recorded tyre force is the contact sensor's (0 when airborne); the
 tyre length is the wheel centre's height (as the point tyre's actuator
@@ -60,8 +67,10 @@ def run_physics(physics: PhysicsOptions, road, duration: float) -> PhysicsOption
     """``physics`` for a run of ``duration`` s on ``road``: the ring's heightfield long enough for it."""
     if physics.tyre != "ring":
         return physics
-    length = road_speed(road, physics) * duration + 2 * RING_LEAD
-    return replace(physics, road_length=physics.road_grid * np.ceil(length / physics.road_grid))
+    speed = road_speed(road, physics)
+    length = speed * duration + 2 * RING_LEAD
+    return replace(physics, road_length=physics.road_grid * np.ceil(length / physics.road_grid),
+                   speed=speed if physics.rolling else physics.speed)
 
 
 @dataclass(frozen=True)
@@ -82,6 +91,8 @@ class RoadDrive:
         The bench: the height ramps within a control step.
     speed, start : float
         Ring: the car's speed (m/s) and the road position under the wheels at t = 0 (m).
+    rolling : bool
+        Ring: the strips stay still and the car rolls over them.
     fields : tuple of int
         Ring: each corner's heightfield.
     profile : ndarray
@@ -108,14 +119,15 @@ class RoadDrive:
     acc: np.ndarray
     tread: np.ndarray
     virtual: np.ndarray
+    rolling: bool = False
     fields: tuple[int, ...] = ()
     profile: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     floor: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @property
     def per_physics_step(self) -> bool:
-        """Whether the road moves between the physics steps of a control step (bench, ring)."""
-        return self.ramp or self.tier == "ring"
+        """Whether the road moves between the physics steps of a control step (bench, ring under a still car)."""
+        return self.ramp or self.tier == "ring" and not self.rolling
 
     def lay(self, models: list[CompiledModel]) -> None:
         """Ring: write each corner's road into its heightfield in every model (before the batch copies them)."""
@@ -126,7 +138,7 @@ class RoadDrive:
     def place(self, mocap_pos: np.ndarray, k: int, fraction: float, dt: float) -> None:
         """Put every simulation's roads where they are ``fraction`` of the way through control step ``k``."""
         if self.tier == "ring":
-            s = self.start + self.speed * (k + fraction) * dt
+            s = self.start if self.rolling else self.start + self.speed * (k + fraction) * dt
             mocap_pos[:, self.mocap, 0] = self.base[:, :, 0] - s
             mocap_pos[:, self.mocap, 2] = self.base[:, :, 2] + self.floor
             return
@@ -205,4 +217,4 @@ def drive(models: list[CompiledModel], heights: np.ndarray, road=None) -> RoadDr
                      heights=heights, ramp=first.model.na > 0, speed=speed, start=start,
                      force=np.array([adr(n, 2) for n in names("tyre_force")]),
                      length=np.array([adr(n, 2) for n in names("wheel_height")]), acc=acc, tread=tread,
-                     virtual=virtual, **ring)
+                     virtual=virtual, rolling=first.options.rolling, **ring)

@@ -62,6 +62,12 @@
       <default class="tyre_ring">
         <geom type="sphere" size="0.25" group="3" rgba="0.8 0.3 0.1 0.4"/>
         <pair condim="1" solimp="0.0001 0.0001 0.001 0.5 2" margin="0" gap="0"/>
+        <!-- PhysicsOptions(rolling=True) copies these into each pair (model._set_rolling; README):
+             condim 3, tread friction 1 (dry asphalt); solreffriction: the slip velocity decays at
+             2/0.002 = 1000 /s, stable under RK4 at 0.2 ms for up to 5 contacts -->
+        <default class="tyre_rolling">
+          <pair condim="3" friction="1e-5 1 0.005 0.0001 0.0001" solreffriction="0.002 1"/>
+        </default>
       </default>
       <!-- the tyre's spring K_p: the tread relative to the wheel, preloaded by the static load -->
       <default class="tread">
