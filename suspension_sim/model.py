@@ -302,6 +302,9 @@ def build_spec(model_name: str, values: Mapping[str, float] | None = None,
     """
     lay = _layout(model_name)
     v = nominal_values(model_name, values)   # fills in what values leaves out, and checks it
+    if options.rolling and model_name == "quanser-bench":
+        raise SuspensionSimError("the Quanser bench is a shaker rig: its plate only moves vertically and "
+                                 "nothing travels (rolling = true is for the thesis cars)", key="physics.rolling")
     spec = mujoco.MjSpec.from_file(str(model_file(model_name, options.tyre, scene)))
     _set_options(spec, options)
     g = -float(spec.option.gravity[2])
@@ -519,9 +522,6 @@ def _set_rolling(spec, lay, o) -> None:
       ``o.speed / R_eff``, ``R_eff = R - delta / 2`` with ``delta`` its static
       contact's penetration (MuJoCo's contact point is midway through it).
     """
-    if lay.directory == "quanser_bench":
-        raise SuspensionSimError("the Quanser bench is a shaker rig: its plate only moves vertically, "
-                                 "nothing travels (rolling = true is for the thesis cars)", key="physics.rolling")
     m0 = spec.compile()
     key = spec.key("equilibrium")
     qpos0 = {m0.joint(j).name: key.qpos[m0.jnt_qposadr[j]] for j in range(m0.njnt)}
@@ -547,6 +547,9 @@ def _set_rolling(spec, lay, o) -> None:
         depth = [-d0.contact.dist[j] for j in range(d0.ncon) if geom in (d0.contact.geom1[j], d0.contact.geom2[j])]
         spin[_n("spin", c)] = o.speed / (float(m0.geom_size[geom, 0]) - np.mean(depth) / 2)
     spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    # MuJoCo regularizes an elliptic cone's tangent i by R_0 mu_0^2 / (mu_i^2 impratio): this impratio keeps
+    # the longitudinal direction (the second tangent) as soft as an isotropic cone's, the lateral one free
+    spec.option.impratio = (friction.friction[0] / friction.friction[1]) ** 2
     m = spec.compile()
     qpos, qvel = np.zeros(m.nq), np.zeros(m.nv)
     for j in range(m.njnt):
