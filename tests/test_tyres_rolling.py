@@ -1,0 +1,267 @@
+"""The rolling ring (``[physics] rolling = true``): the car rolls over still roads, its rings spinning with
+friction; against the stationary ring tier, the point tier and a rigid ring's geometry (real MuJoCo)."""
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+from test_tyres import SMOOTH, obstacle, rigid_ring_centre
+from suspension_sim import metrics
+from suspension_sim import model as mj
+from suspension_sim.cli import main
+from suspension_sim.plants import nominal_values
+from suspension_sim.scenario import build_run, load_scenario, parse_scenario
+
+REPO = Path(__file__).resolve().parents[1]
+SPEED = 10.0
+
+
+def rolling(speed: float = SPEED, road_length: float = 30.0, **physics) -> mj.PhysicsOptions:
+    return mj.PhysicsOptions(tyre="ring", timestep=2e-4, road_length=road_length, speed=speed, rolling=True, **physics)
+
+
+def on_the_road(cm: mj.CompiledModel, d: mujoco.MjData, start: float) -> None:
+    """Reset to the keyframe with every corner's strip still, its wheel over road position ``start`` (m)."""
+    mj.reset_to_equilibrium(cm, d)
+    for mocap, base in zip(cm.road_mocap, cm.road_base):
+        d.mocap_pos[mocap] = base - [start, 0.0, 0.0]
+    mujoco.mj_forward(cm.model, d)
+
+
+def dof(cm: mj.CompiledModel, joint: str) -> int:
+    return int(cm.model.jnt_dofadr[cm.model.joint(joint).id])
+
+
+@pytest.mark.parametrize("model,controller", [("thesis-quarter", "thesis_quarter_h2gc_20.json"),
+                                              ("thesis-half", "thesis_half_h2gc_20.json"),
+                                              ("thesis-full", "thesis_full_h2gc_50.json")])
+def test_on_a_long_smooth_road_the_rolling_ring_is_the_stationary_ring_and_the_point_tier(model, controller):
+    """The 10 m, 2 cm bump at 10 m/s of test_tyres.py, closed loop: the rolling ring's plant states are the
+    point tier's to 5e-3, the ring's target (measured 1.3e-3 quarter, 2.3e-3 half, 2.6e-3 full car), and
+    the stationary ring's to 5e-3 (measured 1.1e-3, 8.7e-4, 6.6e-4: the stationary ring's strip holds
+    its mid-step position over RK4's stages, the rolling car moves within the step).  The car's speed
+    stays at 10 m/s: measured deviation 9e-8, 2e-7, 3.4e-7 of it (the longitudinal impulse of the
+    contacts over the surge slide's armature)."""
+    text = SMOOTH.format(model=model, tyre="ring", controller=REPO / "controllers" / controller)
+    scenarios = {"point": text.replace('tyre = "ring"', 'tyre = "point"'), "ring": text,
+                 "rolling": text.replace('tyre = "ring"', 'tyre = "ring"\nrolling = true')}
+    runs = {k: build_run(parse_scenario(tomllib.loads(t))) for k, t in scenarios.items()}
+    out = {k: r.simulate() for k, r in runs.items()}
+    assert all(st.ok for st in out["rolling"].status)
+    assert out["rolling"].engine == "batch"
+    x = {k: tr.x[0] for k, tr in out.items()}
+    rel = lambda a, b: np.abs(a - b).max() / np.abs(b).max()
+    assert rel(x["rolling"], x["point"]) <= 5e-3
+    assert rel(x["rolling"], x["ring"]) <= 5e-3
+    cm = runs["rolling"].models[0]
+    speed = out["rolling"].qvel[0][:, dof(cm, "surge")]
+    assert np.abs(speed - SPEED).max() <= 1e-6 * SPEED
+    # the car went the road's way: its x is v t, to the same deviation
+    t = np.arange(len(speed)) * runs["rolling"].scenario.loop.control_step
+    x_car = out["rolling"].qpos[0][:, mj.surge_qpos(cm)[0]]
+    assert np.abs(x_car - SPEED * t).max() <= 1e-6 * SPEED * t[-1]
+
+
+@pytest.mark.parametrize("speed", [5.0, 10.0, 20.0])
+def test_the_ring_spins_at_the_speed_over_its_rolling_radius(speed):
+    """On a flat road the ring's spin ``w`` (mean over 0.5-1 s, after it settles) is ``v / R_eff`` with
+    ``R - delta <= R_eff <= R``: the ring sinks ``delta`` (the static penetration of its contacts, 0.1 mm)
+    into the road, MuJoCo puts the contact point midway (``R - delta / 2``), and the 2-3 grid triangles
+    it touches at once roll it at a radius between the ring's surface and the road's.  Measured
+    ``R - R_eff`` = 0.22 delta at 5 and 10 m/s, 0.30 delta at 20 m/s.  The ring's tyre deflection (2 cm)
+    is the tread spring's and does not shrink the ring: a real tyre's rolling radius, about R - delta/3
+    of its deflection, is not modelled.  The spin ripples over the grid by < 3e-5 of itself."""
+    cm = mj.compile_model("thesis-quarter", options=rolling(speed))
+    m, d = cm.model, mujoco.MjData(cm.model)
+    on_the_road(cm, d, mj.road_columns(cm)[0] + 2.0)
+    delta = float(np.mean(-d.contact.dist[:d.ncon]))
+    radius = float(m.geom_size[m.geom("tyre").id, 0])
+    assert d.ncon >= 1 and 5e-5 < delta < 2e-4
+    assert m.key_qvel[cm.key][dof(cm, "spin")] == pytest.approx(speed / (radius - delta / 2), rel=1e-12)
+    spin = []
+    for _ in range(round(1.0 / m.opt.timestep)):
+        mujoco.mj_step(m, d)
+        spin.append(d.qvel[dof(cm, "spin")])
+    w = np.array(spin[len(spin) // 2:])
+    r_eff = speed / w.mean()
+    assert radius - delta <= r_eff <= radius
+    assert (w.max() - w.min()) / w.mean() < 3e-5
+    assert [x.number for x in d.warning] == [0] * len(d.warning)
+
+
+def test_friction_acts_along_the_road_only():
+    """The pair's friction is (1e-5, 1): MuJoCo's first tangent of a sphere-heightfield contact on a road
+    the same across the lane is the lateral axis (checked here at every contact of a run over a bump),
+    so the ring has no lateral friction (the thesis cars have no lateral tyre; with it, the full car's
+    body roll dragged the contacts sideways by R roll and its states differed from the point tier's by
+    7e-2) and longitudinal friction 1; ``impratio`` keeps the longitudinal regularization an isotropic
+    cone's.  A ring spun 1% slow is brought back to rolling within 15 ms (its slip halves every 2 ms) by a
+    friction force of up to 190 N (at most 0.2 of the load), every contact inside or on its cone."""
+    cm = mj.compile_model("thesis-quarter", options=rolling())
+    m, d = cm.model, mujoco.MjData(cm.model)
+    assert m.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC
+    np.testing.assert_array_equal(m.pair_friction[:, :2], [[1e-5, 1.0]])
+    assert m.opt.impratio == pytest.approx(1e-10)
+    columns = mj.road_columns(cm)
+    start = columns[0] + 2.0
+    mj.set_road_profile(cm, columns, obstacle(columns - start - 1.0, "bump"))
+    on_the_road(cm, d, start)
+    spin = dof(cm, "spin")
+    d.qvel[spin] *= 0.99
+    lateral, slip, friction, cone, grip = [], [], [], [], []
+    f = np.zeros(6)
+    for k in range(round(0.4 / m.opt.timestep)):
+        mujoco.mj_step(m, d)
+        mujoco.mj_forward(m, d)
+        for j in range(d.ncon):
+            lateral.append(abs(d.contact.frame[j, 4]))   # the first tangent's y component
+            mujoco.mj_contactForce(m, d, j, f)
+            friction.append(np.hypot(f[1], f[2]))
+            cone.append(np.hypot(f[1] / 1e-5, f[2]) / f[0] if f[0] > 0 else np.hypot(f[1], f[2]))   # <= 1 inside
+        slip.append(d.qvel[spin] * 0.25 - d.qvel[dof(cm, "surge")])
+        total = np.zeros(3)
+        for j in range(d.ncon):
+            mujoco.mj_contactForce(m, d, j, f)
+            total += d.contact.frame[j].reshape(3, 3).T @ f[:3]
+        grip.append(abs(total[0]) / abs(total[2]))   # longitudinal over vertical
+    assert min(lateral) > 0.999
+    slip = np.abs(np.array(slip)) / SPEED   # ring surface speed against the car's, over v
+    at = lambda t: round(t / m.opt.timestep)
+    # halving every 2 ms (measured), then 9.4e-5 on the flat road before the bump (R / R_eff - 1)
+    assert slip[0] > 9e-3 and slip[at(0.015):at(0.09)].max() < 1.5e-4
+    # Coulomb at every contact (a barely touching one slides, on the cone); the ring as a whole grips
+    assert 100.0 < max(friction) and max(cone) <= 1.0 + 1e-9 and max(grip) < 0.2
+
+
+def test_an_airborne_rolling_ring_carries_zero_force_and_keeps_its_spin():
+    """Strips lowered 1 m: no contact, exactly 0 N of tyre force (normal and friction), no constraint force
+    on the spin or the surge, so for 200 physics steps the ring's spin and the car's speed are exactly
+    what they were."""
+    cm = mj.compile_model("thesis-quarter", options=rolling())
+    m, d = cm.model, mujoco.MjData(cm.model)
+    on_the_road(cm, d, mj.road_columns(cm)[0] + 2.0)
+    d.mocap_pos[cm.road_mocap[0]] -= [0.0, 0.0, 1.0]
+    mujoco.mj_forward(m, d)
+    spin, surge = dof(cm, "spin"), dof(cm, "surge")
+    w0, v0 = d.qvel[spin], d.qvel[surge]
+    for _ in range(200):
+        mujoco.mj_step(m, d)
+    mujoco.mj_forward(m, d)
+    assert d.ncon == 0 and (mj.tyre_forces(cm, d) == 0.0).all()
+    sensor = m.sensor_adr[m.sensor("tyre_force").id]
+    assert (d.sensordata[sensor:sensor + 3] == 0.0).all()
+    assert d.qfrc_constraint[spin] == 0.0 and d.qfrc_constraint[surge] == 0.0
+    assert d.qvel[spin] == w0 and d.qvel[surge] == v0
+
+
+def roll_over(kind: str, speed: float = 1.0, length: float = 6.0):
+    """The rolling quarter car over ``kind`` at ``speed``: the road position under the wheel (from the car's
+    own x), the ring centre's rise and the tyre spring's load every physics step, and the profile."""
+    cm = mj.compile_model("thesis-quarter", options=rolling(speed, road_length=12.0))
+    columns = mj.road_columns(cm)
+    heights = obstacle(columns, kind)
+    mj.set_road_profile(cm, columns, heights)
+    m, d = cm.model, mujoco.MjData(cm.model)
+    start = -2.0
+    on_the_road(cm, d, start)
+    tread, surge = m.body("tread").id, mj.surge_qpos(cm)[0]
+    z0 = d.xpos[tread, 2]
+    x, rise, forces = [], [], []
+    for _ in range(round(length / speed / m.opt.timestep)):
+        mujoco.mj_step(m, d)
+        x.append(start + d.qpos[surge])
+        rise.append(d.xpos[tread, 2] - z0)
+        forces.append(-d.qfrc_spring[dof(cm, "tread")])
+    assert [w.number for w in d.warning] == [0] * len(d.warning)
+    return np.array(x), np.array(rise), np.array(forces), columns, heights, cm
+
+
+@pytest.mark.parametrize("kind", ["step", "cleat"])
+def test_the_rolling_ring_rolls_over_an_obstacle_as_a_rigid_ring(kind):
+    """test_tyres.py's rigid-ring reference holds on the rolling tier: at 1 m/s over a 2 cm step and a
+    2 cm x 10 cm cleat the ring's centre rises as a rigid ring's over the same profile (numpy geometry),
+    to within the ring's compliance under the load it carries (the tread spring's, over one contact's
+    stiffness), with the road position taken from the car's own x."""
+    x, rise, forces, columns, heights, cm = roll_over(kind)
+    radius = cm.model.geom_size[cm.model.geom("tyre").id, 0]
+    want = rigid_ring_centre(x, columns, heights, radius)
+    k_c = mj.RING_STIFFNESS * nominal_values("thesis-quarter")["K_p"]
+    assert (np.abs(rise - want) <= forces / k_c).all()
+    assert want.max() == pytest.approx(0.02, abs=1e-9) and rise.max() > 0.0195
+    assert rise[np.searchsorted(x, -0.05)] > 0.005   # it envelopes: up before the edge
+
+
+def test_rolling_needs_the_ring_a_car_and_a_speed():
+    with pytest.raises(mj.SuspensionSimError, match='rolling = true needs tyre = "ring"') as info:
+        mj.compile_model("thesis-quarter", options=mj.PhysicsOptions(tyre="point", rolling=True, speed=10.0))
+    assert info.value.key == "physics.rolling"
+    with pytest.raises(mj.SuspensionSimError, match="shaker rig") as info:
+        mj.compile_model("quanser-bench", options=mj.PhysicsOptions(tyre="ring", rolling=True, speed=10.0,
+                                                                    timestep=2e-4))
+    assert info.value.key == "physics.rolling"
+    with pytest.raises(mj.SuspensionSimError, match="give the car's speed") as info:
+        mj.compile_model("thesis-quarter", options=mj.PhysicsOptions(tyre="ring", rolling=True, timestep=2e-4))
+    assert info.value.key == "physics.speed"
+
+
+@pytest.mark.parametrize("physics,key,words", [
+    ('tyre = "contact"\nrolling = true', "physics.rolling", 'needs tyre = "ring"'),
+    ('tyre = "ring"\nrolling = "yes"', "physics.rolling", "expected"),
+    ('tyre = "ring"\nrolling = true', "physics.speed", "give the car's speed"),
+])
+def test_a_wrong_rolling_setting_is_a_one_line_error_naming_its_key(physics, key, words, tmp_path, capsys):
+    from scenario_files import quarter_step
+    sc = tmp_path / "bad.toml"
+    sc.write_text(quarter_step('kind = "passive"', 0.1, f"[physics]\n{physics}"))
+    assert main(["run", str(sc), "-o", str(tmp_path / "bad.mcap"), "-q"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and err.startswith("error:") and key in err and words in err, err
+
+
+def test_the_shipped_rolling_scenario_runs_logs_and_replays_bit_for_bit(tmp_path, capsys):
+    """scenarios/quarter_cleat_ring_rolling.toml (0.7 s of it: the cleat is at 0.05 s): every metric of
+    every point, a log whose qpos_0 is the car's x (v t) and whose road columns are the cleat under each
+    wheel, replayed bit for bit."""
+    shipped = REPO / "scenarios" / "quarter_cleat_ring_rolling.toml"
+    s = load_scenario(shipped)
+    assert s.physics.tyre == "ring" and s.physics.rolling
+    r = build_run(s)
+    assert r.models[0].options.speed == s.road.speed
+    text = shipped.read_text().replace("duration = 1.0", "duration = 0.7").replace(
+        '"../controllers/', f'"{REPO / "controllers"}/')
+    sc = tmp_path / "rolling.toml"
+    sc.write_text(text)
+    log = tmp_path / "rolling.mcap"
+    assert main(["run", str(sc), "-o", str(log), "-q"]) == 0
+    from suspension_sim.log import read_log
+    read = read_log(log)
+    assert read.metadata["suspension_sim"]["tyre"] == "ring"
+    tr = read.trajectories
+    t = np.arange(tr.qpos.shape[1]) * s.loop.control_step
+    np.testing.assert_allclose(tr.qpos[:, :, 0], np.broadcast_to(s.road.speed * t, tr.qpos.shape[:2]), atol=1e-5)
+    assert tr.road.max() == pytest.approx(0.02) and tr.road.min() == 0.0
+    probes = [mj.probes(m) for m in r.models]
+    ms = metrics.compute(r.simulate(), probes)
+    assert all(x.ok for x in ms) and min(x.dynamic_load_ratio for x in ms) > 1.0   # the cleat strikes the ring
+    capsys.readouterr()
+    assert main(["replay", str(log)]) == 0
+    out = capsys.readouterr().out
+    assert "identical" in out and "bit for bit" in out, out
+
+
+def test_a_campaign_runs_on_the_rolling_ring(tmp_path):
+    """A campaign whose [physics] rolls the car: nominal and two vertices, each row on the ring tier, ok."""
+    from campaign_files import quarter_campaign, read
+    controller = str(REPO / "controllers" / "thesis_quarter_h2gc_20.json")
+    text = quarter_campaign([controller], 0.2, "uncertainty = {M_s = 0.2}").replace(
+        "[road]", "[physics]\ntyre = \"ring\"\nrolling = true\nspeed = 10.0\n[road]")
+    path = tmp_path / "rolling_campaign.toml"
+    path.write_text(text)
+    assert main(["campaign", str(path), "-o", str(tmp_path / "out"), "-q", "--no-plots", "--workers", "1"]) == 0
+    rows = read(tmp_path / "out" / "results.csv")
+    assert len(rows) == 3 and all(r["tyre"] == "ring" and r["status"] == "ok" for r in rows)
+    assert all(np.isfinite(float(r["peak_body_acceleration"])) for r in rows)
