@@ -8,6 +8,9 @@ the tyres loaded, the car moving), once with the point tyre (the baseline)
 and once with the contact tyre, each contact run right after its baseline
 so both meet the same load; the ratio is the median over ``--repeat``
 pairs, the µs the best run.  Target (issue #17): <= 2x for the contact tier.
+The ring tier's table adds the rolling ring (``rolling = true``: the car rolls
+over still strips, its rings spinning with friction), its ratio against the
+same point-tier runs.
 
 Costs are CPU time of this process (``time.process_time``).  The bench's
 contact tier moves its plate between physics steps in Python
@@ -46,12 +49,17 @@ def cost(cm: mj.CompiledModel, d: mujoco.MjData, steps: int) -> float:
 
 
 def ring_cost(name: str, integrator: str, tyre: str, steps: int) -> float:
-    """CPU seconds per physics step of a Python ``mj_step`` loop moving the road (ring) or not (point)."""
-    cm = mj.compile_model(name, options=mj.PhysicsOptions(tyre=tyre, integrator=integrator,
-                                                                      timestep=PHYSICS))
+    """CPU seconds per physics step of a Python ``mj_step`` loop moving the road (ring), the car (rolling,
+    at 10 m/s over still strips) or nothing (point)."""
+    rolls = tyre == "rolling"
+    options = mj.PhysicsOptions(tyre="ring" if rolls else tyre, integrator=integrator, timestep=PHYSICS,
+                                rolling=rolls, speed=10.0 if rolls else None)
+    cm = mj.compile_model(name, options=options)
     d = mujoco.MjData(cm.model)
     mj.reset_to_equilibrium(cm, d)
     m = cm.model
+    if rolls:
+        mj.set_road_position(cm, d, 0.0)
     start = time.process_time()
     for k in range(steps):
         if tyre == "ring":
@@ -76,14 +84,16 @@ def main(argv=None) -> int:
             ratio = float(np.median([c / b for b, c in pairs]))
             print(f"{name:16s} {integrator:12s} {min(b for b, _ in pairs) * 1e6:9.2f} "
                   f"{min(c for _, c in pairs) * 1e6:11.2f} {ratio:5.2f}x")
-    print(f"\n{'ring tier':16s} {'integrator':12s} {'point µs':>9s} {'ring µs':>11s} {'ratio':>6s}  (target <= 10x)")
-    for name in NAMES[:3]:   # the bench has no ring
+    print(f"\n{'ring tier':16s} {'integrator':12s} {'point µs':>9s} {'ring µs':>11s} {'ratio':>6s} "
+          f"{'rolling µs':>11s} {'ratio':>6s}  (target <= 10x)")
+    for name in NAMES[:3]:   # the bench has no ring, and nothing travels on it
         for integrator in ("RK4", "implicitfast"):
-            pairs = [(ring_cost(name, integrator, "point", steps), ring_cost(name, integrator, "ring", steps))
-                     for _ in range(a.repeat)]
-            ratio = float(np.median([c / b for b, c in pairs]))
-            print(f"{name:16s} {integrator:12s} {min(b for b, _ in pairs) * 1e6:9.2f} "
-                  f"{min(c for _, c in pairs) * 1e6:11.2f} {ratio:5.2f}x")
+            runs = [[ring_cost(name, integrator, tyre, steps) for tyre in ("point", "ring", "rolling")]
+                    for _ in range(a.repeat)]
+            best = np.min(runs, axis=0) * 1e6
+            ring, roll = (float(np.median([r[i] / r[0] for r in runs])) for i in (1, 2))
+            print(f"{name:16s} {integrator:12s} {best[0]:9.2f} {best[1]:11.2f} {ring:5.2f}x "
+                  f"{best[2]:11.2f} {roll:5.2f}x")
     return 0
 
 

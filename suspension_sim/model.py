@@ -516,8 +516,10 @@ def _set_rolling(spec, lay, o) -> None:
     * ``spin_<c>``, a hinge about y at each ring's centre, after its tread
       slide; the ring carries :data:`SPIN_INERTIA`.
     * each pair ``tyre_<c>`` takes the friction of the default class
-      ``tyre_rolling`` (condim, friction, solreffriction); the cone is
-      elliptic (both in each ``*_ring.xml``'s README table).
+      ``tyre_rolling`` (condim, friction, solreffriction): along the road
+      only (the first tangent of these contacts is the lateral axis); the
+      cone is elliptic, ``impratio`` keeps the longitudinal tangent's
+      regularization an isotropic cone's (``mjcf/quarter_car/README.md``).
     * the keyframe starts rolling: ``surge`` at ``o.speed``, each ring at
       ``o.speed / R_eff``, ``R_eff = R - delta / 2`` with ``delta`` its static
       contact's penetration (MuJoCo's contact point is midway through it).

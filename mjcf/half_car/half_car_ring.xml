@@ -63,8 +63,11 @@
         <geom type="sphere" size="0.25" group="3" rgba="0.8 0.3 0.1 0.4"/>
         <pair condim="1" solimp="0.0001 0.0001 0.001 0.5 2" margin="0" gap="0"/>
         <!-- PhysicsOptions(rolling=True) copies these into each pair (model._set_rolling; README):
-             condim 3, tread friction 1 (dry asphalt); solreffriction: the slip velocity decays at
-             2/0.002 = 1000 /s, stable under RK4 at 0.2 ms for up to 5 contacts -->
+             condim 3; friction 1e-5 across the road (MuJoCo's first tangent here: the thesis cars
+             have no lateral tyre) and 1 along it (dry asphalt); solreffriction: the slip velocity
+             decays at 2/0.002 = 1000 /s, stable under RK4 at 0.2 ms for up to 5 contacts.  The
+             code sets cone = elliptic and impratio = (1e-5/1)^2 (the longitudinal tangent then as
+             soft as an isotropic cone's) -->
         <default class="tyre_rolling">
           <pair condim="3" friction="1e-5 1 0.005 0.0001 0.0001" solreffriction="0.002 1"/>
         </default>
