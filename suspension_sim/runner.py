@@ -345,7 +345,8 @@ def run_batch(models: list[CompiledModel], heights: np.ndarray, controller: Cont
     drive = tyres.drive(models, heights, road)
     use_c = folds and engine != "batch" and drive is None and not compiled.unavailable()
     if engine == "compiled" and not use_c:
-        why = (f"the {first.options.tyre!r} tyre's road moves between physics steps" if drive is not None else
+        why = ("the rolling ring's tyres are read from its contact sensors" if drive is not None and drive.rolling else
+               f"the {first.options.tyre!r} tyre's road moves between physics steps" if drive is not None else
                compiled.unavailable() or "the law does not fold (dynamic, delayed, rate-limited or per-simulation)")
         raise SuspensionSimError(f"the compiled loop cannot run this: {why}", key="engine")
     engine = "compiled" if use_c else "batch"

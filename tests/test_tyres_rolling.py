@@ -14,7 +14,7 @@ from suspension_sim import metrics
 from suspension_sim import model as mj
 from suspension_sim.cli import main
 from suspension_sim.plants import nominal_values
-from suspension_sim.scenario import build_run, load_scenario, parse_scenario
+from suspension_sim.scenario import build_run, load_scenario, parse_scenario, scenario_points
 
 REPO = Path(__file__).resolve().parents[1]
 SPEED = 10.0
@@ -251,6 +251,12 @@ def test_the_shipped_rolling_scenario_runs_logs_and_replays_bit_for_bit(tmp_path
     assert main(["replay", str(log)]) == 0
     out = capsys.readouterr().out
     assert "identical" in out and "bit for bit" in out, out
+
+
+def test_the_compiled_engine_refuses_the_rolling_ring_in_one_line():
+    s = load_scenario(REPO / "scenarios" / "quarter_cleat_ring_rolling.toml")
+    with pytest.raises(mj.SuspensionSimError, match="rolling ring's tyres are read from its contact sensors"):
+        build_run(s, scenario_points(s)[:1]).simulate(engine="compiled")
 
 
 def test_a_campaign_runs_on_the_rolling_ring(tmp_path):
