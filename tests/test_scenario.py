@@ -298,7 +298,7 @@ MODEL_OF = {"bench": "quanser-bench", "quarter": "thesis-quarter", "half": "thes
 def test_shipped_scenarios_are_these_and_their_names_say_their_model():
     assert SHIPPED == ["bench_sof_15s.toml", "full_bump_50.toml", "full_bump_dd_failed.toml",
                        "full_bump_td_failed.toml", "full_bump_td_failed_printed_h2.toml", "full_cleat_h2gc_50.toml",
-                       "half_step_h2gc_20.toml", "quarter_step_h2gc_20.toml",
+                       "half_step_h2gc_20.toml", "quarter_cleat_ring_rolling.toml", "quarter_step_h2gc_20.toml",
                        "quarter_step_h2gc_50.toml", "quarter_step_lqr_20.toml", "quarter_step_lqr_50.toml"]
     for name in SHIPPED:
         assert load_scenario(SCENARIOS / name).model == MODEL_OF[name.split("_")[0]], name

@@ -137,25 +137,35 @@ def test_friction_acts_along_the_road_only():
     assert 100.0 < max(friction) and max(cone) <= 1.0 + 1e-9 and max(grip) < 0.2
 
 
-def test_an_airborne_rolling_ring_carries_zero_force_and_keeps_its_spin():
+@pytest.mark.parametrize("model", ["thesis-quarter", "thesis-half", "thesis-full"])
+def test_an_airborne_rolling_ring_carries_zero_force_and_keeps_its_spin(model):
     """Strips lowered 1 m: no contact, exactly 0 N of tyre force (normal and friction), no constraint force
-    on the spin or the surge, so for 200 physics steps the ring's spin and the car's speed are exactly
+    on the spins or the surge, so for 200 physics steps every ring's spin and the car's speed are exactly
     what they were."""
-    cm = mj.compile_model("thesis-quarter", options=rolling())
+    cm = mj.compile_model(model, options=rolling())
     m, d = cm.model, mujoco.MjData(cm.model)
     on_the_road(cm, d, mj.road_columns(cm)[0] + 2.0)
-    d.mocap_pos[cm.road_mocap[0]] -= [0.0, 0.0, 1.0]
+    for mocap in cm.road_mocap:
+        d.mocap_pos[mocap] -= [0.0, 0.0, 1.0]
     mujoco.mj_forward(m, d)
-    spin, surge = dof(cm, "spin"), dof(cm, "surge")
-    w0, v0 = d.qvel[spin], d.qvel[surge]
+    corners = mj.LAYOUTS[model].corners
+    held = [dof(cm, f"spin_{c}" if c else "spin") for c in corners] + [dof(cm, "surge")]
+    before = d.qvel[held].copy()
+    before_world = before[:-1] + (d.qvel[dof(cm, "pitch")] if model != "thesis-quarter" else 0.0)
     for _ in range(200):
         mujoco.mj_step(m, d)
     mujoco.mj_forward(m, d)
     assert d.ncon == 0 and (mj.tyre_forces(cm, d) == 0.0).all()
-    sensor = m.sensor_adr[m.sensor("tyre_force").id]
-    assert (d.sensordata[sensor:sensor + 3] == 0.0).all()
-    assert d.qfrc_constraint[spin] == 0.0 and d.qfrc_constraint[surge] == 0.0
-    assert d.qvel[spin] == w0 and d.qvel[surge] == v0
+    for c in corners:
+        sensor = m.sensor_adr[m.sensor(f"tyre_force_{c}" if c else "tyre_force").id]
+        assert (d.sensordata[sensor:sensor + 3] == 0.0).all()
+    assert (d.qfrc_constraint[held] == 0.0).all()
+    if model == "thesis-quarter":
+        assert np.array_equal(d.qvel[held], before)
+    else:   # the falling body pitches; no torque reaches a ring, so its spin in the world stays
+        pitch = dof(cm, "pitch")
+        assert abs(d.qvel[pitch]) > 0.01
+        np.testing.assert_allclose(d.qvel[held[:-1]] + d.qvel[pitch], before_world, rtol=1e-12)
 
 
 def roll_over(kind: str, speed: float = 1.0, length: float = 6.0):
