@@ -35,6 +35,7 @@ the true rotations for the half and full car).
 """
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass, field
 from typing import Mapping, Sequence
 
@@ -504,6 +505,11 @@ def _set_ring_tyres(spec, name, lay, v, o, loads, g) -> None:
             road.pos = [road.pos[0], road.pos[1], road.pos[2] - m_t * falling / (touching * k_c)]
 
 
+# what _set_rolling keeps of a body joint it moves behind surge
+_JOINT_FIELDS = ("name", "type", "axis", "pos", "ref", "range", "limited", "stiffness", "springref", "damping",
+                 "armature", "frictionloss", "margin", "solref_limit", "solimp_limit", "group")
+
+
 def _set_rolling(spec, lay, o) -> None:
     """Rolling ring: the car rolls forward over still roads at ``o.speed``, its rings spinning with friction.
 
@@ -528,12 +534,12 @@ def _set_rolling(spec, lay, o) -> None:
     key = spec.key("equilibrium")
     qpos0 = {m0.joint(j).name: key.qpos[m0.jnt_qposadr[j]] for j in range(m0.njnt)}
     body = spec.body("body")
-    held = [(j.name, j.type, np.array(j.axis)) for j in body.joints]
+    held = [{a: copy.copy(getattr(j, a)) for a in _JOINT_FIELDS} for j in body.joints]
     for j in held:
-        spec.delete(spec.joint(j[0]))
+        spec.delete(spec.joint(j["name"]))
     body.add_joint(name="surge", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[1.0, 0.0, 0.0], armature=SURGE_ARMATURE)
-    for name, kind, axis in held:
-        body.add_joint(name=name, type=kind, axis=axis)
+    for j in held:   # the body's own joints again, after surge, as they were
+        body.add_joint(**j)
     friction = spec.find_default("tyre_rolling").pair
     d0 = mujoco.MjData(m0)
     mujoco.mj_resetDataKeyframe(m0, d0, mujoco.mj_name2id(m0, mujoco.mjtObj.mjOBJ_KEY, "equilibrium"))

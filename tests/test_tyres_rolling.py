@@ -36,6 +36,29 @@ def dof(cm: mj.CompiledModel, joint: str) -> int:
     return int(cm.model.jnt_dofadr[cm.model.joint(joint).id])
 
 
+@pytest.mark.parametrize("model", ["thesis-quarter", "thesis-half", "thesis-full"])
+def test_the_rolling_car_is_the_stationary_ring_car_with_a_surge_and_spinning_rings(model):
+    """Every joint of the stationary ring's model is in the rolling one with the same fields; the rolling
+    one adds exactly ``surge`` (the body's first joint, along world x) and a ``spin`` hinge per ring."""
+    still = mj.compile_model(model, options=mj.PhysicsOptions(tyre="ring", timestep=2e-4)).model
+    rolls = mj.compile_model(model, options=rolling()).model
+    names = lambda m: [m.joint(j).name for j in range(m.njnt)]
+    corners = mj.LAYOUTS[model].corners
+    spins = {f"spin_{c}" if c else "spin" for c in corners}
+    assert set(names(rolls)) == set(names(still)) | {"surge"} | spins
+    assert names(rolls)[0] == "surge" and rolls.jnt_bodyid[0] == rolls.body("body").id
+    np.testing.assert_array_equal(rolls.jnt_axis[0], [1.0, 0.0, 0.0])
+    for j in names(still):
+        a, b = still.joint(j).id, rolls.joint(j).id
+        for f in ("type", "axis", "pos", "range", "limited", "stiffness", "solref", "solimp", "margin"):
+            np.testing.assert_array_equal(getattr(still, f"jnt_{f}")[a], getattr(rolls, f"jnt_{f}")[b], err_msg=f"{j}.{f}")
+        for f in ("damping", "armature", "frictionloss"):
+            assert getattr(still, f"dof_{f}")[still.jnt_dofadr[a]] == getattr(rolls, f"dof_{f}")[rolls.jnt_dofadr[b]]
+        assert still.qpos_spring[still.jnt_qposadr[a]] == rolls.qpos_spring[rolls.jnt_qposadr[b]]
+    np.testing.assert_array_equal(still.body_mass, rolls.body_mass)
+    assert rolls.nu == still.nu and rolls.na == still.na
+
+
 @pytest.mark.parametrize("model,controller", [("thesis-quarter", "thesis_quarter_h2gc_20.json"),
                                               ("thesis-half", "thesis_half_h2gc_20.json"),
                                               ("thesis-full", "thesis_full_h2gc_50.json")])
@@ -261,6 +284,24 @@ def test_the_shipped_rolling_scenario_runs_logs_and_replays_bit_for_bit(tmp_path
     assert main(["replay", str(log)]) == 0
     out = capsys.readouterr().out
     assert "identical" in out and "bit for bit" in out, out
+
+
+def test_the_3d_view_rides_with_the_rolling_car():
+    """scene.poses zeroes surge: the bodies are where the stationary ring's are (the car at x = 0, the
+    road's frame moving under it as before), while the log keeps the car's x in qpos."""
+    s = load_scenario(REPO / "scenarios" / "quarter_cleat_ring_rolling.toml")
+    from dataclasses import replace
+    from suspension_sim import scene
+    s = replace(s, loop=replace(s.loop, duration=0.1))
+    r = build_run(s, scenario_points(s)[:1])
+    tr = r.simulate()
+    cm = r.models[0]
+    ticks = np.arange(0, tr.qpos.shape[1], 10)
+    poses = scene.poses(cm, tr, 0, ticks)
+    bodies, names = scene.body_names(cm)
+    body = names.index("body")
+    assert tr.qpos[0][-1, mj.surge_qpos(cm)[0]] == pytest.approx(1.0, rel=1e-6)   # 0.1 s at 10 m/s
+    assert (poses[:, body, 0] == cm.model.body_pos[cm.model.body("body").id][0]).all()
 
 
 def test_the_compiled_engine_refuses_the_rolling_ring_in_one_line():
