@@ -111,15 +111,20 @@ def test_the_plant_modes_are_the_ones_mujoco_integrates(name, passive, lag, scal
 
 def test_every_shipped_scenario_runs_at_its_models_measured_default():
     """The shipped scenarios' fastest modes (<= 128 rad/s) are far inside the margin: the automatic
-    step is the measured default, 1 ms, at which test_accuracy holds every metric within 1e-4."""
+    step is the measured default, 1 ms, at which test_accuracy holds every metric within 1e-4 (the ring
+    tier's scenario: the ring's own default, 0.2 ms, which its mode needs)."""
     files = sorted(glob.glob(str(folder("scenarios") / "*.toml")))
     assert len(files) >= 9
     for f in files:
         s = load_scenario(f)
         assert s.automatic_step
         step = build_run(s).step
-        assert (step.source, step.step) == ("automatic", timestep.DEFAULT_STEP[s.model]), f
-        assert step.step == 1e-3 and step.fastest < 130
+        want = timestep.default_step(s.model, s.physics.integrator, s.physics.tyre)
+        assert (step.source, step.step) == ("automatic", want), f
+        assert step.fastest < 130
+        assert step.step == (1e-3 if s.physics.tyre == "point" else 2e-4) == want, f
+        if s.physics.tyre == "point":
+            assert want == timestep.DEFAULT_STEP[s.model]
 
 
 def test_a_stiff_point_reduces_the_step_of_its_whole_batch():
