@@ -1,4 +1,6 @@
 """Expected errors: one line naming the file, key or value; exit code 2; no traceback."""
+import os
+import signal
 import subprocess
 import sys
 
@@ -96,3 +98,28 @@ def test_a_closed_pipe_is_not_a_traceback(tmp_path):
     err = proc.stderr.read()
     assert proc.wait() == 0 and "Traceback" not in err
     assert (tmp_path / "s.mcap").stat().st_size > 0
+
+
+def test_a_signal_inside_an_extension_modules_import_is_an_interrupt(monkeypatch, tmp_path, capsys):
+    """pybind11 turns an exception raised while a module initializes (our handler's KeyboardInterrupt, from a
+    signal landing in a lazy import of mujoco or scipy mid-command) into ``ImportError: initialization
+    failed``: after a signal that is the interrupt, one line and exit 143; without one it stays an error."""
+    import suspension_sim.cli.inspect as inspect_command
+
+    def import_interrupted_by_sigterm(args):
+        try:
+            os.kill(os.getpid(), signal.SIGTERM)   # our handler raises KeyboardInterrupt here
+        except KeyboardInterrupt:
+            raise ImportError("initialization failed") from None   # what pybind11's module init reports
+        return 0
+
+    monkeypatch.setattr(inspect_command, "run", import_interrupted_by_sigterm)
+    assert main(["inspect", str(tmp_path / "any.mcap")]) == 143
+    assert capsys.readouterr().err == "error: interrupted\n"
+
+    def import_fails(args):
+        raise ImportError("initialization failed")
+
+    monkeypatch.setattr(inspect_command, "run", import_fails)
+    with pytest.raises(ImportError):
+        main(["inspect", str(tmp_path / "any.mcap")])

@@ -195,6 +195,13 @@ def _main(argv: list[str] | None, program: bool = False) -> int:
         except KeyboardInterrupt:
             print("error: interrupted", file=sys.stderr)
             return EXIT_SIGNAL[signals.first or signal.SIGINT]
+        except ImportError:
+            # a signal inside an extension module's import (a lazy one, mid-command) surfaces as the module's
+            # "initialization failed", not as the KeyboardInterrupt our handler raised
+            if signals.first is None:
+                raise
+            print("error: interrupted", file=sys.stderr)
+            return EXIT_SIGNAL[signals.first]
         except SuspensionSimError as exc:
             print(f"error: {_one_line(str(exc))}", file=sys.stderr)
             return EXIT_ERROR
