@@ -211,4 +211,4 @@ def test_interrupts_at_random_moments_leave_no_traceback_and_no_torn_file(setup,
           f"{len(findings)} with findings")
     assert sum(TRIALS.values()) >= 50
     assert interrupted >= 25, outcomes   # most signals land while the command runs
-    assert findings == []
+    assert findings == [], "\n".join(map(repr, findings))   # every finding, not pytest's first
