@@ -66,6 +66,9 @@ RING_MAX_STEP = 2e-4     # s: the ring's mode, sqrt(n K_c / m_t) with n <= 5, is
 # rolling ring (PhysicsOptions.rolling): the car on a longitudinal slide, each ring on a spin hinge
 SURGE_ARMATURE = 1e7     # kg on the car's slide: its speed changes by the longitudinal impulse over this
 SPIN_INERTIA = 1.0       # kg m^2: a passenger car's wheel and tyre about its axle (typically 0.8-1.2)
+# the bench's ring contact, in units of RING_STIFFNESS: its one contact (a sphere on the plate) as stiff as
+# the two a car's ring rests on at a grid vertex, so that the ring's compliance is the same 0.5% of the tyre's
+RING_ON_PLATE = 2.0
 
 
 @dataclass(frozen=True)
@@ -137,6 +140,11 @@ class PhysicsOptions:
         ring spinning on a hinge ``spin_<c>``, friction through its pair;
         :func:`_set_rolling`); False moves the roads under a still car.
         Needs ``speed`` (:func:`suspension_sim.tyres.run_physics` fills it in).
+    road_window : float or None
+        Ring tier: the heightfield strip's length (m) when the runner lays
+        only a window of the ``road_length`` of road under each wheel, moved
+        along every control step (:func:`suspension_sim.tyres.run_physics`
+        sizes it); None holds the whole road.
     """
 
     unilateral_tyre: bool = True
@@ -154,6 +162,7 @@ class PhysicsOptions:
     road_length: float = 60.0
     speed: float | None = None
     rolling: bool = False
+    road_window: float | None = None
 
 
 @dataclass(frozen=True)
@@ -349,6 +358,8 @@ def _set_options(spec: mujoco.MjSpec, o: PhysicsOptions) -> None:
             raise SuspensionSimError(f"must be > 0, got {value!r}", key=f"physics.{key}")
     if o.speed is not None and not o.speed > 0:
         raise SuspensionSimError(f"must be > 0, got {o.speed!r}", key="physics.speed")
+    if o.road_window is not None and not o.road_window > 0:
+        raise SuspensionSimError(f"must be > 0, got {o.road_window!r}", key="physics.road_window")
     for key in ("road_grid", "road_length"):
         if not getattr(o, key) > 0:
             raise SuspensionSimError(f"must be > 0, got {getattr(o, key)!r}", key=f"physics.{key}")
@@ -456,35 +467,39 @@ def _set_contact_tyres(spec, name, lay, v, loads, g) -> None:
 
 
 def _set_ring_tyres(spec, name, lay, v, o, loads, g) -> None:
-    """Ring tier: each tread joint is the tyre spring, its ring's contacts ``RING_STIFFNESS`` times stiffer.
+    """Ring tier: each tread joint is the tyre's spring and damper, its ring's contacts ``RING_STIFFNESS``
+    times stiffer than the spring.
 
     The ring (mass ``m_t`` from the file: the tread band) hangs below the
     wheel, which keeps the plant's unsprung mass ``M_w``: on a road smooth
     at the ring's scale the ring follows the road, so the wheel moves as on
-    the point tyre (the ring's inertia shows only in the road's force).  Each
+    the point tyre (the ring's inertia shows only in the road's force).  The
+    tyre's damping (the bench's ``B_us``; 0 on the thesis cars) is the tread
+    joint's, on the ring's velocity, which follows the road's.  Each thesis
     corner's heightfield ``road_<c>`` has ``road_length / road_grid + 1``
-    columns, flat at height 0 (:func:`set_road_profile` lays the road).  Each
-    road sits where its ring's contacts carry the static load with the tread
-    joint at 0.
+    columns, flat at height 0 (:func:`set_road_profile` lays the road); the
+    bench's road is its plate.  Each road sits where its ring's contacts
+    carry the static load with the tread joint at 0.
     """
     if o.timestep > RING_MAX_STEP:
         raise SuspensionSimError(f"the ring tyre needs a physics step <= {RING_MAX_STEP:g} s (its ring's mode), "
                                  f"got {o.timestep:g}", key="physics.timestep")
-    k, _ = _tyre(name, v)
+    k, b = _tyre(name, v)
     masses = _masses(name, v)[2]
-    columns = int(round(o.road_length / o.road_grid)) + 1
-    k_c = RING_STIFFNESS * k
+    columns = int(round((o.road_length if o.road_window is None else o.road_window) / o.road_grid)) + 1
+    k_c = RING_STIFFNESS * k * (RING_ON_PLATE if name == "quanser-bench" else 1.0)
     rings = {}
     for c in lay.corners:
         m_t = float(spec.body(_n("tread", c)).mass)
         joint = spec.joint(_n("tread", c))
-        joint.stiffness = [k, 0.0, 0.0]
+        joint.stiffness, joint.damping = [k, 0.0, 0.0], [b, 0.0, 0.0]
         joint.springref = -(loads[c] + masses[c] * g) / k     # the spring pushes wheel up, ring down
         spec.pair(_n("tyre", c)).solref = [-k_c / m_t, -RING_DAMPING * 2.0 * np.sqrt(k_c * m_t) / m_t]
         field = spec.hfield(_n("road", c))
-        field.ncol, field.nrow = columns, 2
-        field.size = [(columns - 1) * o.road_grid / 2, field.size[1], field.size[2], field.size[3]]
-        field.userdata = np.zeros(2 * columns).tolist()   # flat at height 0
+        if field is not None:    # the thesis cars' road strip; the bench's is a plate
+            field.ncol, field.nrow = columns, 2
+            field.size = [(columns - 1) * o.road_grid / 2, field.size[1], field.size[2], field.size[3]]
+            field.userdata = np.zeros(2 * columns).tolist()   # flat at height 0
         road = spec.body(_n("road", c))
         radius = float(spec.geom(_n("tyre", c)).size[0])
         ring = spec.body(_n("tread", c))
@@ -825,6 +840,14 @@ def road_columns(compiled: CompiledModel, field: int = 0) -> np.ndarray:
     """Ring tier: the road positions (m) of heightfield ``field``'s columns."""
     size, columns = compiled.model.hfield_size[field], compiled.model.hfield_ncol[field]
     return np.linspace(-size[0], size[0], columns)
+
+
+def road_length_columns(options: PhysicsOptions) -> np.ndarray:
+    """Ring tier: the road positions (m) of the columns of the whole ``road_length`` (those of
+    :func:`road_columns` when the heightfield holds it all, ``road_window`` None)."""
+    columns = int(round(options.road_length / options.road_grid)) + 1
+    half = (columns - 1) * options.road_grid / 2
+    return np.linspace(-half, half, columns)
 
 
 def set_road_position(compiled: CompiledModel, data: mujoco.MjData, x: float) -> None:

@@ -333,7 +333,8 @@ def build_run(s: Scenario, points: Sequence[tuple[str, Mapping[str, float]]] | N
     step = physics_step_for(s, points, physics_step)
     s = replace(s, physics=replace(s.physics, timestep=step.step))
     check_size(s, None, len(points))   # before compiling: a ring tyre's road grows with the duration
-    physics = _reraise(s.file, lambda: run_physics(s.physics, s.road, s.loop.duration), "physics")
+    physics = _reraise(s.file, lambda: run_physics(s.physics, s.road, s.loop.duration, s.model, s.loop.control_step),
+                       "physics")
     first = _reraise(s.file, lambda: compiler(s.model, points[0][1], physics), "physics")
     check_size(s, first, len(points))
     models = [first] + [_reraise(s.file, lambda: compiler(s.model, v, physics), "physics") for _, v in points[1:]]

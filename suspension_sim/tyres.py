@@ -19,7 +19,8 @@ moves and whose contact forces it reads (the ``tyre_force_<c>`` and
     speed: each corner's strip holds that wheel's own road, ``h_i(t)`` laid
     out at ``x = s0 + v t``, so the wheel centre passes over exactly the
     point tier's heights; each physics step the strip is put where the
-    wheel is at the middle of the step.
+    wheel is at the middle of the step (all of a control step's positions
+    in one ``mujoco.batch.Batch.rollout`` call, which sets them in C).
 ``ring`` with ``rolling`` (:attr:`~suspension_sim.model.PhysicsOptions.rolling`)
     The same strips stay still in the world, each placed once so that its
     wheel starts over road position ``s0``; the car rolls forward at ``v``
@@ -41,13 +42,19 @@ import mujoco
 import numpy as np
 
 from .errors import SuspensionSimError
-from .model import LAYOUTS, CompiledModel, PhysicsOptions, _n, road_columns, set_road_profile, wheel_masses
+from .model import (LAYOUTS, CompiledModel, PhysicsOptions, _n, model_file, road_columns, road_length_columns,
+                    set_road_profile, wheel_masses)
 
 # MuJoCo computes sensors at the start of a step (RK4's later stages skip them), but a point tyre's
 # actuator force is the one of RK4's last stage, an estimate of the end state: the contact sensors are read
 # at the end state, after one mj_forward, so the two tiers record their tyre at (nearly) one instant
 SENSOR_STAGE = int(mujoco.mjtStage.mjSTAGE_ACC)
 RING_LEAD = 2.0   # m of road behind the wheel at t = 0 and ahead of it at the end of a run
+MOCAP_SPEC = int(mujoco.mjtState.mjSTATE_MOCAP_POS)
+# m: a ring's window holds every vertex within this of the highest point a rigid ring there rests on: 5 mm
+# of sink into the road (its static sink is 0.1-0.2 mm; 5 mm is 78 kN on one contact at 100 K_p) and 1 mm
+# for a cell's interior, which may stand above its vertices by up to grid^2 max(curvature) / 8
+RING_DEPTH = 6e-3
 
 
 def road_speed(road, physics: PhysicsOptions) -> float:
@@ -63,14 +70,84 @@ def road_speed(road, physics: PhysicsOptions) -> float:
     return float(speed)
 
 
-def run_physics(physics: PhysicsOptions, road, duration: float) -> PhysicsOptions:
-    """``physics`` for a run of ``duration`` s on ``road``: the ring's heightfield long enough for it."""
-    if physics.tyre != "ring":
+def run_physics(physics: PhysicsOptions, road, duration: float, model: str | None = None,
+                control_step: float | None = None) -> PhysicsOptions:
+    """``physics`` for a run of ``duration`` s of ``model`` on ``road``: the ring's road long enough for it
+    (the bench's ring has none: its road is a plate), and, given the ``control_step``, its heightfield a
+    window of that road as long as the cells the rings can touch within a control step (:func:`ring_windows`)."""
+    if physics.tyre != "ring" or model == "quanser-bench":
         return physics
     speed = road_speed(road, physics)
     length = speed * duration + 2 * RING_LEAD
-    return replace(physics, road_length=physics.road_grid * np.ceil(length / physics.road_grid),
-                   speed=speed if physics.rolling else physics.speed)
+    physics = replace(physics, road_length=physics.road_grid * np.ceil(length / physics.road_grid),
+                      speed=speed if physics.rolling else physics.speed)
+    if control_step is None or model is None or physics.rolling:   # a rolling car needs the whole road
+        return physics
+    columns, start, speed, profile = ring_road(physics, road)
+    span, _ = ring_windows(columns, profile, ring_radius(model), start, speed, control_step,
+                           round(control_step / physics.timestep), np.arange(int(round(duration / control_step))))
+    width = int(np.max(span[:, 1] - span[:, 0])) + 1 if len(span) else len(columns)
+    return replace(physics, road_window=physics.road_grid * (width - 1))
+
+
+def ring_radius(model: str) -> float:
+    """The radius (m) of ``model``'s ring (its ``*_ring.xml``; the same at every corner)."""
+    spec = mujoco.MjSpec.from_file(str(model_file(model, "ring", scene=False)))
+    return float(spec.geom(_n("tyre", LAYOUTS[model].corners[0])).size[0])
+
+
+def ring_road(physics: PhysicsOptions, road) -> tuple[np.ndarray, float, float, np.ndarray]:
+    """``(columns, start, speed, profile)``: the ring tier's road positions of the whole ``road_length``
+    (m), the one under the wheels at t = 0, the car's speed, and each corner's road there
+    (``(n_columns, n_corners)``, m): ``h_i(t)`` laid out at ``x = start + speed t``."""
+    columns = road_length_columns(physics)
+    speed = road_speed(road, physics)
+    start = float(columns[0]) + RING_LEAD
+    return columns, start, speed, np.asarray(road.heights((columns - start) / speed), float)
+
+
+def ring_depth(columns: np.ndarray, profile: np.ndarray, start: float) -> float:
+    """How deep (m) a ring may be in the road that its window still covers: :data:`RING_DEPTH`, and the
+    road's height under the wheels at t = 0, where the rings start from the equilibrium of a flat road."""
+    return RING_DEPTH + max(0.0, float(max(np.interp(start, columns, p) for p in profile.T)))
+
+
+def ring_windows(columns: np.ndarray, profile: np.ndarray, radius: float, start: float, speed: float,
+                 dt: float, nsub: int, steps: np.ndarray, chunk: int = 512) -> tuple[np.ndarray, np.ndarray]:
+    """``(span, rest)``: for each control step ``k`` of ``steps``, ``span[i] = (first, last)`` column a
+    ring may touch in it, at any of the road positions MuJoCo sees (the middle of each physics step and
+    the end of the step, where the sensors are read), on any corner, and ``rest[i]`` the height ``L`` of
+    each corner's rigid ring at the end of the step.
+
+    Pure geometry: at a position ``x`` a rigid ring of ``radius`` over the piecewise-linear road rests on
+    its highest vertex ``L = max_j h_j - (R - sqrt(R^2 - (x_j - x)^2))``; the ring (which sinks a little)
+    can touch the vertices within :func:`ring_depth` of ``L`` and the cells beside them.
+    """
+    grid = columns[1] - columns[0]
+    depth = ring_depth(columns, profile, start)
+    fraction = np.r_[(np.arange(nsub) + 0.5) / nsub, 1.0]
+    positions = start + speed * (np.asarray(steps)[:, None] + fraction[None, :]) * dt    # the track's s
+    span = np.empty((len(positions), 2), int)
+    rest = np.empty((len(positions), profile.shape[1]))
+    reach = int(np.ceil(radius / grid)) + 1
+    offsets = np.arange(-reach, reach + 1)
+    for k0 in range(0, len(positions), chunk):
+        x = positions[k0:k0 + chunk].ravel()
+        centre = np.rint((x - columns[0]) / grid).astype(int)
+        j = np.clip(centre[:, None] + offsets[None, :], 0, len(columns) - 1)          # (P, K)
+        dx = columns[j] - x[:, None]
+        inside = np.abs(dx) < radius
+        drop = np.where(inside, radius - np.sqrt(np.where(inside, radius ** 2 - dx ** 2, 0.0)), np.inf)
+        lift = profile[j] - drop[:, :, None]                                           # (P, K, corners)
+        highest = lift.max(axis=1, keepdims=True)
+        touch = (lift >= highest - depth).any(axis=2)
+        first = np.where(touch, j, len(columns)).min(axis=1) - 1
+        last = np.where(touch, j, -1).max(axis=1) + 1
+        n = len(x) // len(fraction)
+        span[k0:k0 + n, 0] = np.clip(first, 0, None).reshape(n, -1).min(axis=1)
+        span[k0:k0 + n, 1] = np.clip(last, None, len(columns) - 1).reshape(n, -1).max(axis=1)
+        rest[k0:k0 + n] = highest[:, 0].reshape(n, len(fraction), -1)[:, -1]
+    return span, rest
 
 
 @dataclass(frozen=True)
@@ -100,6 +177,13 @@ class RoadDrive:
     floor : ndarray
         Ring: each corner's lowest road height, or 0 (its heightfield's bottom; its road body
         is lowered by as much).
+    columns : ndarray
+        Ring: the road positions of ``profile``'s rows (the whole road).
+    radius : float
+        Ring: the ring's radius (m).
+    models : tuple of CompiledModel
+        Ring: the batch's models, whose heightfields hold a window of the road when their
+        ``road_window`` is set (:meth:`relay`).
     force, length, acc, tread : ndarray of int
         sensordata addresses of each corner's contact force (z), wheel height (z), wheel
         acceleration (z; contact tier) and tread compression (ring); empty where the tier has none.
@@ -123,6 +207,22 @@ class RoadDrive:
     fields: tuple[int, ...] = ()
     profile: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     floor: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    columns: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    radius: float = 0.0
+    models: tuple[CompiledModel, ...] = ()
+    spans: dict = field(default_factory=dict, repr=False, compare=False)   # (dt, nsub) -> ring_windows
+
+    @property
+    def deepest(self) -> float:
+        """Ring, windowed: how deep (m) a ring's bottom may be below the rigid ring's (at the end of a control
+        step) for its window to hold every cell it touches: :func:`ring_depth`, less 1 mm for a cell's bulge
+        and 1 mm for the ring's motion within the step."""
+        return ring_depth(self.columns, self.profile, self.start) - 2e-3
+
+    @property
+    def windowed(self) -> bool:
+        """Ring: whether each heightfield holds a window of the road, moved along every control step."""
+        return bool(self.models) and self.models[0].options.road_window is not None
 
     @property
     def per_physics_step(self) -> bool:
@@ -130,16 +230,52 @@ class RoadDrive:
         return self.ramp or self.tier == "ring" and not self.rolling
 
     def lay(self, models: list[CompiledModel]) -> None:
-        """Ring: write each corner's road into its heightfield in every model (before the batch copies them)."""
+        """Ring: write each corner's road into its heightfield in every model (before the batch copies them);
+        a windowed heightfield gets its window each control step (:meth:`relay`), its whole road checked here."""
         for cm in models:
             for j, f in enumerate(self.fields):
-                set_road_profile(cm, road_columns(cm, f), self.profile[:, j], float(self.floor[j]), f)
+                if not self.windowed:
+                    set_road_profile(cm, self.columns, self.profile[:, j], float(self.floor[j]), f)
+                    continue
+                top = float(self.floor[j]) + float(cm.model.hfield_size[f][2])
+                if self.profile[:, j].max() > top:
+                    raise SuspensionSimError(f"road heights span [{self.profile[:, j].min():g}, "
+                                             f"{self.profile[:, j].max():g}] m; the ring tier's heightfield holds "
+                                             f"[{self.floor[j]:g}, {top:g}] m", key="road")
 
-    def place(self, mocap_pos: np.ndarray, k: int, fraction: float, dt: float) -> None:
-        """Put every simulation's roads where they are ``fraction`` of the way through control step ``k``."""
-        if self.tier == "ring":
+    def relay(self, batch, k: int, nsub: int, dt: float) -> float:
+        """Ring, windowed: write into every model's heightfields the window of road that control step ``k``
+        can touch (:func:`ring_windows`), centred on it; return the window's offset along the road (m)."""
+        if batch.models is None:      # one simulation: the batch reads the model itself, edits included
+            batch.set_models([cm.model for cm in self.models])
+        m = self.models[0].model
+        width = int(m.hfield_ncol[self.fields[0]])
+        if (dt, nsub) not in self.spans:   # every control step's window, at once
+            span, self.spans["rest"] = ring_windows(self.columns, self.profile, self.radius, self.start,
+                                                    self.speed, dt, nsub, np.arange(len(self.heights) - 1))
+            wide = np.flatnonzero(span[:, 1] - span[:, 0] + 1 > width)
+            if wide.size:
+                raise SuspensionSimError(f"the ring's road window holds {width} columns; control step {wide[0]} "
+                                         f"touches {span[wide[0], 1] - span[wide[0], 0] + 1}", key="physics.road_window")
+            first = span[:, 0] - (width - (span[:, 1] - span[:, 0] + 1)) // 2    # the window centred on the span
+            self.spans[dt, nsub] = np.clip(first, 0, len(self.columns) - width)
+        j0 = int(self.spans[dt, nsub][k])
+        if self.spans.get("laid") != j0:     # the road moves a cell every few control steps
+            rows = int(m.hfield_nrow[self.fields[0]])
+            for cm in self.models:
+                data, size, adr = cm.model.hfield_data, cm.model.hfield_size, cm.model.hfield_adr
+                for j, f in enumerate(self.fields):
+                    window = (self.profile[j0:j0 + width, j] - self.floor[j]) / size[f][2]
+                    data[adr[f]:adr[f] + rows * width] = np.tile(window, rows)
+            self.spans["laid"] = j0
+        return float(self.columns[j0]) + float(m.hfield_size[self.fields[0]][0])
+
+    def place(self, mocap_pos: np.ndarray, k: int, fraction: float, dt: float, shift: float | None = None) -> None:
+        """Put every simulation's roads where they are ``fraction`` of the way through control step ``k``
+        (``shift``: the window's offset, :meth:`relay`)."""
+        if self.tier == "ring" and not self.ramp:
             s = self.start if self.rolling else self.start + self.speed * (k + fraction) * dt
-            mocap_pos[:, self.mocap, 0] = self.base[:, :, 0] - s
+            mocap_pos[:, self.mocap, 0] = self.base[:, :, 0] - s if shift is None else self.base[:, :, 0] - s + shift
             mocap_pos[:, self.mocap, 2] = self.base[:, :, 2] + self.floor
             return
         w = self.heights[k]
@@ -158,11 +294,31 @@ class RoadDrive:
             self.place(mocap_pos, k, 0.0, dt)
             batch.step(ids=ids, nstep=nsub, stage=SENSOR_STAGE)
             return
-        for j in range(nsub):
-            self.place(mocap_pos, k, (j + 0.5) / nsub, dt)
-            batch.step(ids=ids, nstep=1)
-        self.place(mocap_pos, k, 1.0, dt)
+        shift = self.relay(batch, k, nsub, dt) if self.windowed else None
+        # the roads' mid-step positions are known ahead: MuJoCo's C loop sets them before each physics step
+        batch.rollout(nsub, control=self.track(mocap_pos, k, nsub, dt, ids, shift), control_spec=MOCAP_SPEC,
+                      record=(), ids=ids)
+        self.place(mocap_pos, k, 1.0, dt, shift)
         batch.forward(ids=ids, stage=SENSOR_STAGE)
+
+    def track(self, mocap_pos: np.ndarray, k: int, nsub: int, dt: float, ids=None,
+              shift: float | None = None) -> np.ndarray:
+        """``(n, nsub, 3 nmocap)``: every mocap body's position at the middle of each physics step of control
+        step ``k`` (:meth:`place`'s, bit for bit), for ``mujoco.batch.Batch.rollout``."""
+        rows = slice(None) if ids is None else ids
+        out = np.repeat(mocap_pos[rows][:, None], nsub, axis=1)
+        base = self.base[rows]
+        fraction = (np.arange(nsub) + 0.5) / nsub
+        if self.ramp:    # the bench's plate, at its height ramp's
+            w = self.heights[k] + fraction[:, None] * (self.heights[k + 1] - self.heights[k])
+            out[:, :, self.mocap, 2] = base[:, None, :, 2] + w[None]
+        else:            # the thesis cars' strips, under the wheels
+            s = self.start + self.speed * (k + fraction) * dt
+            out[:, :, self.mocap, 0] = base[:, None, :, 0] - s[None, :, None]
+            if shift is not None:
+                out[:, :, self.mocap, 0] += shift
+            out[:, :, self.mocap, 2] = (base[:, :, 2] + self.floor)[:, None, :]
+        return out.reshape(len(out), nsub, -1)
 
     def read(self, sensordata: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
         """``(tyre force, tyre length)``, ``(nsim, n_corners)`` each, at the end of control step ``k``.
@@ -173,8 +329,16 @@ class RoadDrive:
         the tyre touches (an airborne tyre's force stays exactly 0).
         """
         force = -sensordata[:, self.force]      # the sensor gives the tyre's force on the road
-        if self.tier == "ring":
+        if self.tier == "ring" and not self.ramp:
+            if self.windowed:   # the ring's bottom, over the equilibrium's (a flat road): how deep it is
+                sunk = self.spans["rest"][k] - (sensordata[:, self.length] + sensordata[:, self.tread])
+                if (sunk > self.deepest).any():
+                    raise SuspensionSimError(f"a ring sank {sunk.max() * 1e3:.3g} mm into the road at control step "
+                                             f"{k}, deeper than its road window allows for ({self.deepest * 1e3:.3g}"
+                                             f" mm)", key="physics.road_window")
             return force, self.heights[k] - sensordata[:, self.tread]
+        if self.tier == "ring":    # the bench: the wheel's height, as on its point and contact tiers
+            return force, sensordata[:, self.length]
         touching = force > 0                    # exactly 0 when airborne, and so it stays
         return np.where(touching, force + self.virtual * sensordata[:, self.acc], 0.0), sensordata[:, self.length]
 
@@ -197,16 +361,16 @@ def drive(models: list[CompiledModel], heights: np.ndarray, road=None) -> RoadDr
     virtual = np.zeros((len(models), 0))
     ring = {}
     if tier == "ring":
+        tread = np.array([adr(n, 0) for n in names("tread")])
+    if tier == "ring" and not m.na:   # the thesis cars' strips (the bench's plate is moved as on the contact tier)
         if road is None:
             raise SuspensionSimError("the ring tyre needs the scenario's road to lay its heightfield", key="road")
-        speed = road_speed(road, first.options)
         fields = tuple(mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_HFIELD, n) for n in names("road"))
-        start = float(road_columns(first, fields[0])[0]) + RING_LEAD
-        tread = np.array([adr(n, 0) for n in names("tread")])
-        t = (road_columns(first, fields[0]) - start) / speed   # every corner's strip has the same columns
-        profile = np.asarray(road.heights(t), float)
-        ring = dict(fields=fields, profile=profile, floor=np.minimum(profile.min(axis=0), 0.0))
-    else:
+        columns, start, speed, profile = ring_road(first.options, road)   # every corner's strip: these columns
+        radius = float(m.geom_size[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, names("tyre")[0]), 0])
+        ring = dict(fields=fields, profile=profile, floor=np.minimum(profile.min(axis=0), 0.0), columns=columns,
+                    radius=radius, models=tuple(models))
+    elif tier == "contact":
         acc = np.array([adr(n, 2) for n in names("wheel_acc")])
         virtual = np.array([[cm.model.pair_solimp[cm.model.pair(n).id, 0] * wheel_masses(cm.name, cm.values)[c]
                              for n, c in zip(names("tyre"), LAYOUTS[first.name].corners)] for cm in models])

@@ -198,8 +198,6 @@ def test_ring_airborne_carries_exactly_zero_force():
 
 
 def test_ring_tier_needs_its_short_step_and_holds_its_heightfields_range():
-    with pytest.raises(mj.SuspensionSimError, match="not built for 'quanser-bench'"):
-        mj.compile_model("quanser-bench", options=RING)
     with pytest.raises(mj.SuspensionSimError, match="physics step") as info:
         mj.compile_model("thesis-quarter", options=mj.PhysicsOptions(tyre="ring"))
     assert info.value.key == "physics.timestep"
@@ -208,6 +206,53 @@ def test_ring_tier_needs_its_short_step_and_holds_its_heightfields_range():
         mj.set_road_profile(cm, [0.0, 1.0], [0.0, -0.01])
     mj.set_road_profile(cm, [0.0, 1.0], [0.0, -0.01], floor=-0.01)     # a pothole: the bottom lowered
     assert cm.model.hfield_data.min() == 0.0 and cm.model.hfield_data.max() == pytest.approx(0.1, rel=1e-6)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_ring_static_tyre_deflection_is_load_over_stiffness(name):
+    """At the equilibrium keyframe (at rest) each tread spring carries the point tyre's static load, so its
+    deflection is load / K_p, and the road carries that plus the ring's weight."""
+    cm = mj.compile_model(name, options=RING)
+    m, d = cm.model, mujoco.MjData(cm.model)
+    mj.reset_to_equilibrium(cm, d)
+    assert np.abs(d.qacc).max() < 1e-9
+    load = mj.probes(mj.compile_model(name)).tyre_static     # the point tyre's static force (N)
+    v = nominal_values(name)
+    stiffness = v["k_us"] if name == "quanser-bench" else v["K_p"]
+    treads = [m.joint(f"tread_{c}" if c else "tread") for c in mj.LAYOUTS[name].corners]
+    spring = np.array([-d.qfrc_spring[j.dofadr[0]] for j in treads])
+    deflection = np.array([d.qpos[j.qposadr[0]] - m.qpos_spring[j.qposadr[0]] for j in treads])
+    np.testing.assert_allclose(spring, load, rtol=1e-12)
+    np.testing.assert_allclose(deflection, load / stiffness, rtol=1e-12)
+    ring = np.array([m.body_mass[j.bodyid[0]] for j in treads])
+    np.testing.assert_allclose(mj.tyre_forces(cm, d), load + ring * -m.opt.gravity[2], rtol=1e-8)
+
+
+# ---------------------------------------------------------------- the bench's ring (a plate, nothing to envelope)
+
+def test_bench_ring_tier_equals_point_tier_in_the_linear_regime():
+    """The bench's ring (a 0.05 kg tread on k_us and B_us, one hard contact on the plate) on the smooth
+    road: its states are the point tier's to 5e-3 (measured 3.3e-3: the ring's compliance, 0.5% of the
+    tyre's, in series with it; 6.5e-3 with a contact as soft as one of the cars')."""
+    x_point, f_point = smooth_run("quanser-bench", "point", "RK4", 2e-4)
+    x_ring, f_ring = smooth_run("quanser-bench", "ring", "RK4", 2e-4)
+    assert rel(x_ring, x_point) <= 5e-3
+    # the road carries the ring's weight too (0.49 N on 24.6 N) and its inertia (measured 1.2e-2 of the force)
+    cm = mj.compile_model("quanser-bench", options=RING)
+    ring_weight = cm.model.body("tread").mass[0] * -cm.model.opt.gravity[2]
+    assert np.abs(f_ring - ring_weight - f_point).max() / np.abs(f_point).max() <= 2e-2
+
+
+def test_bench_ring_airborne_carries_exactly_zero_force():
+    cm = mj.compile_model("quanser-bench", options=RING)
+    d = mujoco.MjData(cm.model)
+    mj.reset_to_equilibrium(cm, d)
+    d.act[:] = -1.0            # the plate 1 m down
+    mj.step(cm, d)             # moves the plate to its height
+    mujoco.mj_forward(cm.model, d)
+    assert d.ncon == 0 and (mj.tyre_forces(cm, d) == 0.0).all()
+    mj.step(cm, d, 200)        # the bench falls freely
+    assert d.ncon == 0 and (mj.tyre_forces(cm, d) == 0.0).all()
 
 
 # ---------------------------------------------------------------- the tiers in the runner (scenarios)
@@ -400,3 +445,105 @@ def test_a_campaign_summary_splits_the_bound_by_tyre_tier():
     assert tiers["ring"]["bound_held_fraction"] == 0.5 and tiers["ring"]["max_cost_over_bound"] == 1.2
     assert (tiers["ring"]["cost_vs_point_min"], tiers["ring"]["cost_vs_point_max"]) == (3.0, 6.0)
     assert "vertex 1" in tiers["ring"]["cost_vs_point_max_at"]
+
+
+BENCH_BUMP = """
+[model]
+name = "quanser-bench"
+[model.uncertainty]
+M_s = [1.455, 2.45]
+[physics]
+timestep = 2e-4
+tyre = "{tyre}"
+[road]
+kind = "bump"
+amplitude = 0.002
+length = 1.0
+speed = 1.0
+time = 0.5
+[controller]
+kind = "artifact"
+path = "{controller}"
+[timing]
+control_step = 1e-3
+duration = {duration}
+"""
+
+
+def test_the_bench_ring_tier_in_the_runner_has_the_point_tiers_states_and_metrics():
+    """Both sprung masses, the paper's static output feedback, a 1 s, 2 mm bump: states to 5e-3 (measured
+    1.1e-3) and every metric to 2e-2 (measured 1.1e-2, the peak tyre deflection: the ring's compliance),
+    but the dynamic load ratio: the point tier records the tyre actuator's force without the road damper's
+    B_us dz_r (runner), which the ring's tread damper carries; with it added the two agree to 2e-2
+    (measured 1.4e-2: the ring's weight and inertia)."""
+    controller = REPO / "controllers" / "paper_bench_sof.json"
+    runs = {t: run_metrics(parse_scenario(load_toml_text(BENCH_BUMP.format(tyre=t, controller=controller,
+                                                                           duration=3.0))))
+            for t in ("point", "ring")}
+    (r_point, tr_point, point), (r_ring, tr_ring, ring) = runs["point"], runs["ring"]
+    assert tr_ring.engine == "batch" and all(m.ok for m in point + ring)
+    assert np.abs(tr_ring.x - tr_point.x).max() / np.abs(tr_point.x).max() <= 5e-3
+    for a, b in zip(ring, point):
+        assert max(v for k, v in metric_rel(a, b).items() if k != "dynamic_load_ratio") <= 2e-2
+    damper = nominal_values("quanser-bench")["B_us"] * np.diff(r_point.heights[:, 0]) / r_point.scenario.loop.control_step
+    for i, cm in enumerate(r_point.models):
+        static_point, static_ring = mj.probes(cm).tyre_static[0], mj.probes(r_ring.models[i]).tyre_static[0]
+        dlr_point = np.abs(tr_point.tyre_force[i, :, 0] + damper - static_point).max() / static_point
+        assert ring[i].dynamic_load_ratio == pytest.approx(dlr_point, rel=2e-2)
+
+
+def test_a_bench_ring_tier_log_replays_bit_for_bit(tmp_path, capsys):
+    sc = tmp_path / "bench_ring.toml"
+    sc.write_text(BENCH_BUMP.format(tyre="ring", controller=REPO / "controllers" / "paper_bench_sof.json",
+                                    duration=0.5))
+    log = tmp_path / "bench_ring.mcap"
+    assert main(["run", str(sc), "-o", str(log), "-q"]) == 0
+    capsys.readouterr()
+    assert main(["replay", str(log)]) == 0
+    out = capsys.readouterr().out
+    assert "identical" in out and "bit for bit" in out, out
+
+
+# ---------------------------------------------------------------- the ring's road window (the runner's default)
+
+def window_runs(model: str, controller: str, road: str):
+    """The ring tier's run of ``SMOOTH`` with ``road`` (a [road] table's lines) at a 1 ms control step, on
+    a window of the road (the default) and on the whole road."""
+    text = SMOOTH.format(model=model, tyre="ring", controller=REPO / "controllers" / controller)
+    head, tail = text.split("[road]")
+    text = head + "[road]\n" + road + "\n[controller]" + tail.split("[controller]")[1]
+    s = parse_scenario(load_toml_text(text.replace("control_step = 2e-4", "control_step = 1e-3")))
+    whole = lambda name, values, physics: mj.compile_model(name, values, replace(physics, road_window=None))
+    return build_run(s), build_run(s, compiler=whole)
+
+
+@pytest.mark.parametrize("road", ['kind = "cleat"\nheight = 0.03\nlength = 0.1\nspeed = 10.0\ntime = 0.2',
+                                  'kind = "pothole"\ndepth = 0.03\nlength = 0.1\nspeed = 10.0\ntime = 0.2',
+                                  'kind = "iso8608"\nclass = "C"\nspeed = 20.0\nduration = 1.5'])
+def test_the_rings_road_window_runs_as_the_whole_road(road):
+    """Each heightfield holds only the cells its ring can touch in a control step (re-laid every step), 14
+    columns at most here instead of the 26 under a 0.25 m ring: the same trajectories to 1e-9 over a cleat
+    and a pothole (measured <= 3e-13: the window's positions round differently), and to 1e-6 over a rough
+    road that starts 11 mm high, the rings that deep in it (measured 1.2e-11 quarter, 1.5e-8 full car: that
+    rounding, grown through the rings' lift-offs and landings; a window that left out the road's initial
+    height, 9 columns, missed contacts there and parted by 2.5e-2)."""
+    for model, controller in (("thesis-quarter", "thesis_quarter_h2gc_20.json"),
+                              ("thesis-full", "thesis_full_h2gc_50.json")):
+        window, whole = window_runs(model, controller, road)
+        cm = window.models[0]
+        assert cm.model.hfield_ncol.max() <= 14 and whole.models[0].options.road_window is None
+        a, b = window.simulate(), whole.simulate()
+        assert all(st.ok for st in a.status + b.status)
+        tolerance = 1e-6 if "iso8608" in road else 1e-9
+        assert np.abs(a.x - b.x).max() <= tolerance * np.abs(b.x).max()
+        assert np.abs(a.tyre_force - b.tyre_force).max() <= tolerance * np.abs(b.tyre_force).max()
+
+
+def test_a_ring_deeper_than_its_window_allows_for_is_a_one_line_error(monkeypatch):
+    from suspension_sim import tyres
+    window, _ = window_runs("thesis-quarter", "thesis_quarter_h2gc_20.json",
+                            'kind = "cleat"\nheight = 0.03\nlength = 0.1\nspeed = 10.0\ntime = 0.2')
+    monkeypatch.setattr(tyres, "RING_DEPTH", 1.9e-3)    # allows for less than nothing: the guard must trip
+    with pytest.raises(SuspensionSimError, match="deeper than its road window allows for") as info:
+        window.simulate()
+    assert info.value.key == "physics.road_window"
