@@ -335,7 +335,9 @@ class RoadDrive:
                 if (sunk > self.deepest).any():
                     raise SuspensionSimError(f"a ring sank {sunk.max() * 1e3:.3g} mm into the road at control step "
                                              f"{k}, deeper than its road window allows for ({self.deepest * 1e3:.3g}"
-                                             f" mm)", key="physics.road_window")
+                                             f" mm): its contact is unstable at this physics step (implicitfast "
+                                             f"needs <= 0.1 ms on rough roads) or the road is too violent for it",
+                                             key="physics.road_window")
             return force, self.heights[k] - sensordata[:, self.tread]
         if self.tier == "ring":    # the bench: the wheel's height, as on its point and contact tiers
             return force, sensordata[:, self.length]
