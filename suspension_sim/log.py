@@ -40,6 +40,7 @@ builds them once for every sink (this file, :mod:`.live`).
 from __future__ import annotations
 
 import contextlib
+import functools
 import json
 import re
 import struct
@@ -325,17 +326,25 @@ class SignalColumns:
 
 
 def _versions() -> dict[str, str]:
+    """The versions of the packages a log depends on."""
+    return dict(_installed_versions())
+
+
+@functools.cache   # a process's packages do not change while it runs (importlib.metadata: ~20 ms)
+def _installed_versions() -> tuple[tuple[str, str], ...]:
     from importlib import metadata as md
-    out = {}
+    out = []
     for name in ("suspension-sim", "mujoco", "numpy", "mcap", "foxglove-sdk", "foxglove-schemas-protobuf"):
         try:
-            out[name] = md.version(name)
+            out.append((name, md.version(name)))
         except md.PackageNotFoundError:
-            out[name] = "unknown"
-    return out
+            out.append((name, "unknown"))
+    return tuple(out)
 
 
+@functools.cache   # the code a process runs is the code it imported: asked once (two git calls, ~10 ms)
 def git_revision() -> str:
+    """The checkout's commit (``-dirty`` with uncommitted changes to tracked files), or ``unknown``."""
     root = Path(__file__).resolve().parent.parent
     try:
         rev = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True, timeout=5)
@@ -398,21 +407,59 @@ class Topic:
 
 @dataclass
 class Recording:
-    """A run's log content, built once for every sink: topics, messages by tick, metadata, attachments."""
+    """A run's log content, built once for every sink: topics, messages by tick, metadata, attachments.
+
+    The messages of control ticks ``span`` = ``(lo, hi)``: each simulation's signals (one per tick),
+    its 3D frames (every ``stride`` ticks, :mod:`.scene`), and events.  :meth:`batches` yields them
+    tick by tick (the live view paces them); :meth:`send` logs them all in the same order, in one loop.
+    """
 
     topics: list[Topic]
     metadata: list[tuple[str, dict[str, str]]]
     attachments: list[tuple[str, str, bytes]]   # name, media type, data
     ticks_ns: list[int]
-    _batches: object = None                     # callable(k) -> [(topic index, time ns, data)]
-    span: tuple[int, int] | None = None         # the ticks it holds messages of; None: all
+    span: tuple[int, int]
+    signals: list[tuple[int, list[bytes]]] = field(default_factory=list)   # (topic, a message per tick from lo)
+    frames: list[tuple[int, list[bytes], list[bytes]]] = field(default_factory=list)   # (tf topic; scene: + 1,
+    stride: int = 1                                                        # tf and scene per frame from lo)
+    events: dict[int, list[tuple[int, int, bytes]]] = field(default_factory=dict)   # tick: [(topic, time, data)]
+
+    def _first_frame(self) -> int:
+        return -(-self.span[0] // self.stride)
 
     def batches(self, start: int = 0) -> Iterator[tuple[int, list[tuple[int, int, bytes]]]]:
         """``(tick time ns, [(topic index, log time ns, data), ...])`` per control tick from ``start``, in
         log-time order; a tick's batch holds the events up to the next tick."""
-        lo, hi = self.span or (0, len(self.ticks_ns))
+        lo, hi = self.span
+        f0 = self._first_frame()
         for k in range(max(start, lo), hi):
-            yield self.ticks_ns[k], self._batches(k)
+            tk = self.ticks_ns[k]
+            out = [(i, tk, rows[k - lo]) for i, rows in self.signals]
+            if k % self.stride == 0:
+                j = k // self.stride - f0
+                for i, tf, scene in self.frames:
+                    out += [(i, tk, tf[j]), (i + 1, tk, scene[j])]
+            out += self.events.get(k, [])
+            yield tk, out
+
+    def send(self, logs: list) -> None:
+        """``logs[topic index](data, log_time=ns)`` for every message, in the order of :meth:`batches`."""
+        lo, hi = self.span
+        f0, stride, ticks, events = self._first_frame(), self.stride, self.ticks_ns, self.events
+        signals = [(logs[i], rows) for i, rows in self.signals]
+        frames = [(logs[i], logs[i + 1], tf, scene) for i, tf, scene in self.frames]
+        for k in range(lo, hi):
+            tk, r = ticks[k], k - lo
+            for log, rows in signals:
+                log(rows[r], log_time=tk)
+            if k % stride == 0:
+                j = k // stride - f0
+                for log_tf, log_scene, tf, scene in frames:
+                    log_tf(tf[j], log_time=tk)
+                    log_scene(scene[j], log_time=tk)
+            if k in events:
+                for i, t_ns, data in events[k]:
+                    logs[i](data, log_time=t_ns)
 
 
 def record(scenario, run, trajectories: Trajectories, metrics=None, ticks: tuple[int, int] | None = None,
@@ -440,73 +487,51 @@ def record(scenario, run, trajectories: Trajectories, metrics=None, ticks: tuple
     lo, hi = ticks if ticks is not None else (0, N + 1)
     if not 0 <= lo <= hi <= N + 1:
         raise ValueError(f"ticks {ticks} outside the run's 0..{N}")
-    p0 = probes[0]
-    heave, travel_q = p0.heave_dof, list(p0.travel_qpos)
-    state_names = layout.states + layout.qpos + layout.qvel + layout.act + layout.travel
-    input_names = (["body_acc"] + layout.road + layout.command + layout.ctrl + layout.strut_force
-                   + layout.tyre_force + layout.tyre_length)
-    flag_names = layout.lift_off + layout.rate_limited
-    fields = ["t"] + state_names + input_names + flag_names
+    fields = _signal_fields(layout)
     signals = signals_schema(fields)
     tf_schema = scene3d.schema(scene3d.FrameTransforms)
     scene_schema = scene3d.schema(scene3d.SceneUpdate)
     speed = scene3d.road_speed(run.road)
     frame_ticks = np.arange(-(-lo // stride) * stride, hi, stride)
-    first_frame = -(-lo // stride)
+    frame_times = [ticks_ns[k] for k in frame_ticks.tolist()]
     profile = run.heights if run.heights.shape[0] >= N + 1 else None   # the road, known before the run
+    rows = _signal_rows(tr, probes[0], lo, hi, len(fields))
+    known_lines: list[tuple[np.ndarray, np.ndarray, list]] = []   # (road base, road, line): one per road
 
     topics: list[Topic] = []
-    sims = []
+    rec = Recording(topics, [], [], ticks_ns, (lo, hi), stride=stride)
     for i, sl in enumerate(slugs):
-        w = slice(lo, hi)            # the ticks to build
-        u = slice(lo, min(hi, N))    # ... of which those with inputs
-        travel = tr.qpos[i][w, travel_q] - tr.qpos[i][:1, travel_q]
-        states = np.hstack([tr.x[i][w], tr.qpos[i][w], tr.qvel[i][w], tr.act[i][w], travel])
-        acc = np.diff(tr.qvel[i][lo:min(hi, N) + 1, heave]) / dt
-        inputs = np.hstack([acc[:, None], tr.road[u], tr.command[i][u], tr.ctrl[i][u], tr.strut_force[i][u],
-                            tr.tyre_force[i][u], tr.tyre_length[i][u]])
-        flags = np.hstack([tr.tyre_force[i][u] <= 0, tr.rate_limited[i][u]]).astype(float)
-        t = np.arange(lo, hi)[:, None] * dt
-        nan = np.full((max(0, hi - max(lo, N)), inputs.shape[1] + flags.shape[1]), np.nan)   # the last tick: states only
-        rows = pack_signals(np.hstack([t, states, np.vstack([np.hstack([inputs, flags]), nan])]))
         c = run.models[i]
         road = scene3d.road_heights(c, tr, i) if profile is None else profile
+        lines = None if reuse is None else reuse.get(("lines", i))
+        if lines is None:
+            lines = next((ln for base, h, ln in known_lines
+                          if np.array_equal(base, c.road_base) and np.array_equal(h, road)), None)
         data = None if reuse is None else reuse.setdefault(("data", i), scene3d.mujoco.MjData(c.model))
-        view = scene3d.build(c, probes[i], tr, i, sl, frame_ticks, scene3d.poses(c, tr, i, frame_ticks, data),
-                             road, speed, segments=None if reuse is None else reuse.get(("segments", i)))
+        view = scene3d.build(c, probes[i], tr, i, sl, frame_ticks, frame_times,
+                             scene3d.poses(c, tr, i, frame_ticks, data), road, speed, lines=lines)
+        if lines is None:
+            known_lines.append((c.road_base, road, view.lines))
         if reuse is not None:
-            reuse[("segments", i)] = view.segments
+            reuse[("lines", i)] = view.lines
         base = len(topics)
         topics += [Topic(f"/sim/{sl}/signals", SIGNALS_MESSAGE, signals),
                    Topic(f"/sim/{sl}/tf", "foxglove.FrameTransforms", tf_schema),
                    Topic(f"/sim/{sl}/scene", "foxglove.SceneUpdate", scene_schema),
                    Topic(f"/sim/{sl}/events", "foxglove.Log", LOG_SCHEMA)]
+        rec.signals.append((base, rows[i]))
+        rec.frames.append((base + 1, view.tf, view.scene))
         events = [(min(max(t_ns, 0), ticks_ns[-1]), level, msg)
                   for t_ns, level, msg in _events(scenario, tr, i, probes[i], acts, dt)]
-        sims.append((base, rows, view, events))
-
-    for base, _, _, events in sims:   # each event with the tick it follows (and before the next)
         at = np.searchsorted(tick_array, [e[0] for e in events], side="right") - 1
-        bucket: dict[int, list] = {}
-        for k, (t_ns, level, msg) in zip(at.tolist(), events):
-            bucket.setdefault(max(k, 0), []).append((base + 3, t_ns, log_message(t_ns, level, msg)))
-        events[:] = [bucket]
-
-    def batch(k: int) -> list[tuple[int, int, bytes]]:
-        tk = ticks_ns[k]
-        out = [(base, tk, rows[k - lo]) for base, rows, _, _ in sims]
-        if k % stride == 0:
-            j = k // stride - first_frame
-            for base, _, view, _ in sims:
-                tf, sc = view.frame(j, tk)
-                out += [(base + 1, tk, tf), (base + 2, tk, sc)]
-        for _, _, _, (bucket,) in sims:
-            out += bucket.get(k, [])
-        return out
+        for k, (t_ns, level, msg) in zip(at.tolist(), events):   # each event with the tick it follows
+            k = max(k, 0)
+            if lo <= k < hi:
+                rec.events.setdefault(k, []).append((base + 3, t_ns, log_message(t_ns, level, msg)))
 
     if ticks is not None:
-        return Recording(topics, [], [], ticks_ns, batch, span=(lo, hi))
-    metadata = [("suspension_sim", _head(scenario, tr.engine)), ("scenario", _scenario_record(scenario)), ("run", {
+        return rec
+    rec.metadata = [("suspension_sim", _head(scenario, tr.engine)), ("scenario", _scenario_record(scenario)), ("run", {
         "labels": json.dumps(tr.labels), "slugs": json.dumps(slugs), "control_step": repr(tr.control_step),
         "physics_step": repr(tr.physics_step), **_step_record(run), "samples": str(N),
         "status": json.dumps([{"ok": s.ok, "stopped_at": s.stopped_at, "reason": s.reason} for s in tr.status]),
@@ -514,20 +539,57 @@ def record(scenario, run, trajectories: Trajectories, metrics=None, ticks: tuple
         "signal_fields": json.dumps(fields),
         "controller": run.controller.name, "road": json.dumps(run.road.describe(), default=str)})]
     for sl, params in zip(slugs, tr.parameters):
-        metadata.append((f"parameters/{sl}", {k: repr(float(v)) if isinstance(v, (int, float)) else str(v)
-                                              for k, v in params.items()}))
+        rec.metadata.append((f"parameters/{sl}", {k: repr(float(v)) if isinstance(v, (int, float)) else str(v)
+                                                  for k, v in params.items()}))
     if metrics:
-        metadata.append(("metrics", {sl: json.dumps(m.to_json()) for sl, m in zip(slugs, metrics)}))
-    return Recording(topics, metadata, _attachments(scenario, run, with_model=True), ticks_ns, batch)
+        rec.metadata.append(("metrics", {sl: json.dumps(m.to_json()) for sl, m in zip(slugs, metrics)}))
+    rec.attachments = _attachments(scenario, run, with_model=True)
+    return rec
+
+
+def _signal_fields(layout: SignalColumns) -> list[str]:
+    """The signal fields, in field-number order: time, states, inputs, flags."""
+    states = layout.states + layout.qpos + layout.qvel + layout.act + layout.travel
+    inputs = (["body_acc"] + layout.road + layout.command + layout.ctrl + layout.strut_force
+              + layout.tyre_force + layout.tyre_length)
+    return ["t"] + states + inputs + layout.lift_off + layout.rate_limited
+
+
+def _signal_rows(tr: Trajectories, p0, lo: int, hi: int, n_fields: int) -> list[list[bytes]]:
+    """Per simulation, the signals message of each tick ``lo..hi - 1`` (:func:`_signal_fields` order):
+    every simulation's values in one array, packed at once.  The last tick (N) has states only."""
+    dt, N, nsim = tr.control_step, tr.command.shape[1], tr.nsim
+    n, u = hi - lo, max(0, min(hi, N) - lo)   # ticks, of which those with inputs
+    a = np.full((nsim, n, n_fields), np.nan)
+    a[:, :, 0] = np.arange(lo, hi) * dt
+    col = 1
+    travel_q = list(p0.travel_qpos)
+    travel = tr.qpos[:, lo:hi][:, :, travel_q] - tr.qpos[:, :1][:, :, travel_q]
+    for part in (tr.x, tr.qpos, tr.qvel, tr.act):
+        w = part.shape[2]
+        a[:, :, col:col + w] = part[:, lo:hi]
+        col += w
+    a[:, :, col:col + travel.shape[2]] = travel
+    col += travel.shape[2]
+    a[:, :u, col] = np.diff(tr.qvel[:, lo:lo + u + 1, p0.heave_dof], axis=1) / dt   # body_acc
+    col += 1
+    inputs = [np.broadcast_to(tr.road[lo:lo + u], (nsim,) + tr.road[lo:lo + u].shape)]
+    inputs += [getattr(tr, k)[:, lo:lo + u] for k in ("command", "ctrl", "strut_force", "tyre_force", "tyre_length")]
+    inputs += [tr.tyre_force[:, lo:lo + u] <= 0, tr.rate_limited[:, lo:lo + u]]   # flags: 0/1
+    for part in inputs:
+        w = part.shape[2]
+        a[:, :u, col:col + w] = part
+        col += w
+    assert col == n_fields
+    packed = pack_signals(a.reshape(nsim * n, n_fields))
+    return [packed[i * n:(i + 1) * n] for i in range(nsim)]
 
 
 def write_recording(path: str | Path, rec: Recording) -> Path:
     """Write ``rec`` to an MCAP file at ``path``."""
     with LogWriter(path) as w:
         channels = [w.channel(t.topic, t.schema_name, t.schema) for t in rec.topics]
-        for _, batch in rec.batches():
-            for index, time_ns, data in batch:
-                channels[index].log(data, log_time=time_ns)
+        rec.send([ch.log for ch in channels])
         for name, data in rec.metadata:
             w.metadata(name, data)
         for name, media_type, data in rec.attachments:
@@ -553,7 +615,7 @@ def write_failure(path: str | Path, scenario, reason: str, run=None) -> Path:
         "interrupted": "false", "layout": json.dumps(empty), "signal_fields": '["t"]', "failed": reason})]
     message = log_message(0, ERROR, f"run failed: {reason}")
     rec = Recording([Topic("/run/events", "foxglove.Log", LOG_SCHEMA)], metadata,
-                    _attachments(scenario, run, with_model=False), [0], lambda k: [(0, 0, message)])
+                    _attachments(scenario, run, with_model=False), [0], (0, 1), events={0: [(0, 0, message)]})
     return write_recording(path, rec)
 
 

@@ -14,24 +14,34 @@ Per simulation ``<slug>``, every ``stride`` control ticks (>= 60 Hz):
   as it nears the force limit, red when saturated), and the road profile
   under each wheel as a line from 2 m behind to 4 m ahead of it.
 
-The parts that do not change (geometry, road segments) are serialized once;
-a frame's ``SceneUpdate`` is the concatenation of serialized ``SceneUpdate``
+The parts that do not change (geometry, road line segments) are serialized
+once (the road's points once per road, for every simulation on it); a
+frame's ``SceneUpdate`` is the concatenation of serialized ``SceneUpdate``
 messages, which protobuf parses as one message holding every entity
 (repeated fields of concatenated messages are appended).  Each frame first
 deletes every entity (``SceneEntityDeletion`` ALL) and then adds the frame's.
+
+The parts that do change (poses, the road's shift, the arrows, the
+timestamps) differ from frame to frame only in doubles and a timestamp:
+:func:`copies` serializes one template per timestamp length with protobuf
+and writes every frame's numbers into copies of it with numpy, instead of
+setting some 60 fields per frame through protobuf's Python API.
 """
 from __future__ import annotations
 
+import functools
+import struct
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import mujoco
 import numpy as np
-from foxglove_schemas_protobuf.Color_pb2 import Color
 from foxglove_schemas_protobuf.FrameTransforms_pb2 import FrameTransforms
 from foxglove_schemas_protobuf.LinePrimitive_pb2 import LinePrimitive
 from foxglove_schemas_protobuf.SceneEntityDeletion_pb2 import SceneEntityDeletion
 from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
 from google.protobuf import descriptor_pb2
+from google.protobuf.timestamp_pb2 import Timestamp
 
 from .model import surge_qpos
 
@@ -64,63 +74,134 @@ def schema(message_class) -> bytes:
     return fds.SerializeToString()
 
 
+# ---------------------------------------------------------------- many frames of one message, by numpy
+
+@functools.lru_cache(maxsize=1 << 16)   # every simulation's frames share their times
+def _timestamp(time_ns: int) -> bytes:
+    """A serialized ``google.protobuf.Timestamp``."""
+    sec, nsec = divmod(time_ns, 1_000_000_000)
+    return Timestamp(seconds=sec, nanos=nsec).SerializeToString()
+
+
+@functools.cache
+def _canonical_time(length: int) -> int:
+    """A fixed time (ns) whose serialized Timestamp has ``length`` bytes: the template of that length
+    is then the same whichever frames a call holds (the live view's chunks build the log's bytes)."""
+    for sec in (0, 1, 200, 20_000, 3_000_000):
+        for nsec in (0, 1, 200, 20_000, 3_000_000, 300_000_000):
+            t = sec * 1_000_000_000 + nsec
+            if len(_timestamp(t)) == length:
+                return t
+    raise ValueError(f"no timestamp of {length} bytes")
+
+
+def _sentinels(n: int) -> np.ndarray:
+    """``n`` distinct nonzero doubles with random-looking bytes, in [2, 4): found again in a template."""
+    mantissa = np.random.default_rng(2026).integers(1, 1 << 52, n, dtype=np.uint64)
+    return (np.uint64(0x4000000000000000) | mantissa).view(np.float64)
+
+
+def _find_all(data: bytes, part: bytes) -> list[int]:
+    out, at = [], data.find(part)
+    while at >= 0:
+        out.append(at)
+        at = data.find(part, at + len(part))
+    return out
+
+
+def copies(make: Callable[[list[float], int], bytes], values: np.ndarray, times_ns: list[int],
+           stamps: int, stamp_key: int = 0x0A) -> list[bytes]:
+    """``make(values[j], times_ns[j])`` for every row ``j``, where ``make`` serializes a protobuf message
+    whose doubles are its first argument and which holds its time as ``stamps`` Timestamp fields of
+    key byte ``stamp_key`` (field 1, length-delimited).
+
+    Per length of the serialized Timestamp, ``make`` runs once on distinct nonzero sentinel doubles (so
+    that every double is on the wire) and a fixed time; each frame is a copy of that template with its
+    doubles and timestamp written at the places where the sentinels and the time were found.  A double
+    that is 0 is thus written explicitly (proto3 would omit it): the message decodes the same.  Where
+    the template's places are ambiguous, the frames of that length are ``make``'s own output.
+    """
+    rows, n = values.shape
+    out: list[bytes] = [b""] * rows
+    if not rows:
+        return out
+    stamp = [_timestamp(t) for t in times_ns] if stamps else [b""] * rows
+    groups: dict[int, list[int]] = {}
+    for j, s in enumerate(stamp):
+        groups.setdefault(len(s), []).append(j)
+    sentinel = _sentinels(n)
+    raw = np.ascontiguousarray(values, dtype="<f8").view(np.uint8).reshape(rows, n * 8)
+    for length, js in groups.items():
+        t0 = _canonical_time(length) if stamps else 0
+        template = make(sentinel.tolist(), t0)
+        places = _places(template, sentinel, _timestamp(t0) if stamps and length else b"", stamps, stamp_key)
+        if places is None:
+            for j in js:
+                out[j] = make(values[j].tolist(), times_ns[j])
+            continue
+        doubles, stamp_at = places
+        idx = np.asarray(js)
+        a = np.tile(np.frombuffer(template, np.uint8), (len(js), 1))
+        a[:, doubles] = raw[idx]
+        if len(stamp_at):
+            s = np.frombuffer(b"".join([stamp[j] for j in js]), np.uint8).reshape(len(js), length)
+            a[:, stamp_at] = np.tile(s, (1, len(stamp_at) // length))
+        data, size = a.tobytes(), len(template)
+        for r, j in enumerate(js):
+            out[j] = data[r * size:(r + 1) * size]
+    return out
+
+
+def _places(template: bytes, sentinel: np.ndarray, stamp: bytes, stamps: int, key: int):
+    """The byte indices of the sentinel doubles (8 each, in order) and of the timestamps (``stamps``
+    times ``len(stamp)``) in ``template``: each double found exactly once, none overlapping; or None."""
+    doubles = []
+    for x in sentinel.tolist():
+        pattern = struct.pack("<d", x)
+        at = template.find(pattern)
+        if at < 0 or template.find(pattern, at + 1) >= 0:
+            return None
+        doubles.append(at)
+    stamp_at = [p + 2 for p in _find_all(template, bytes([key, len(stamp)]) + stamp)] if stamp else []
+    if stamp and len(stamp_at) != stamps:
+        return None
+    d = (np.asarray(doubles, int)[:, None] + np.arange(8)).ravel()
+    s = (np.asarray(stamp_at, int)[:, None] + np.arange(len(stamp))).ravel()
+    every = np.concatenate([d, s])
+    if len(np.unique(every)) != len(every):
+        return None
+    return d, s
+
+
+# ---------------------------------------------------------------- the scene of one simulation
+
 @dataclass
 class Scene:
-    """The 3D view of simulation ``i`` of a run, frame by frame (see the module docstring)."""
+    """The 3D view of simulation ``i`` of a run at the given ticks (see the module docstring)."""
 
-    tf: FrameTransforms              # reused: its numbers are overwritten per frame
-    bodies: list                     # (translation, rotation) of each body's transform in tf
-    stamps: list
-    road_translation: object
-    poses: list                      # [frame][body] = [x, y, z, qw, qx, qy, qz]
-    ticks: list                      # control tick of each frame
-    dt: float
-    speed: float                     # m/s, the road's speed in the view
-    deletion: SceneUpdate
-    static: bytes                    # the bodies that never change colour
-    wheels: list[tuple[bytes, bytes, int]]   # (on the road, airborne, corner) of each wheel body
-    airborne: list                   # [frame][corner] bool
-    arrows: SceneUpdate              # reused: one entity per strut
-    arrow_prims: list
-    force: list                      # [frame][strut] N
-    force_scale: float
-    force_limit: float | None
-    segments: list[tuple[float, float, bytes]]   # (first x, last x, SceneUpdate) of the road line
+    tf: list[bytes]          # serialized FrameTransforms per frame
+    scene: list[bytes]       # serialized SceneUpdate per frame
+    lines: list              # the road line (:func:`road_lines`), for another simulation on the same road
 
-    def frame(self, j: int, time_ns: int) -> tuple[bytes, bytes]:
-        """The ``FrameTransforms`` and ``SceneUpdate`` of frame ``j``, stamped ``time_ns``."""
-        sec, nsec = divmod(time_ns, 1_000_000_000)
-        for stamp in self.stamps:
-            stamp.seconds, stamp.nanos = sec, nsec
-        for (tr, rot), p in zip(self.bodies, self.poses[j]):   # Python floats: no numpy scalar per field
-            tr.x, tr.y, tr.z, rot.w, rot.x, rot.y, rot.z = p
-        shift = self.speed * self.ticks[j] * self.dt
-        self.road_translation.x = -shift
-        tf = self.tf.SerializeToString()
-        d = self.deletion.deletions[0].timestamp
-        d.seconds, d.nanos = sec, nsec
-        parts = [self.deletion.SerializeToString(), self.static]
-        airborne = self.airborne[j]
-        parts += [air if airborne[c] else ground for ground, air, c in self.wheels]
-        for prim, f in zip(self.arrow_prims, self.force[j]):
-            prim.shaft_length = ARROW_LENGTH * min(abs(f) / self.force_scale, 2.0)
-            o = _UP if f >= 0 else _DOWN
-            prim.pose.orientation.x, prim.pose.orientation.y, prim.pose.orientation.z, prim.pose.orientation.w = o
-            prim.color.r, prim.color.g, prim.color.b, prim.color.a = _force_color(f, self.force_limit)
-        parts.append(self.arrows.SerializeToString())
-        lo, hi = shift - BEHIND, shift + AHEAD
-        parts += [data for x0, x1, data in self.segments if x1 >= lo and x0 <= hi]
-        return tf, b"".join(parts)
+    def frame(self, j: int) -> tuple[bytes, bytes]:
+        """The ``FrameTransforms`` and ``SceneUpdate`` of frame ``j``."""
+        return self.tf[j], self.scene[j]
 
 
-def _force_color(f: float, limit: float | None) -> tuple[float, float, float, float]:
-    """Green at no force, to red at the force limit (and red when saturated); green without a limit."""
+def _force_colors(f: np.ndarray, limit: float | None) -> np.ndarray:
+    """rgba per force: green at no force, to red at the force limit (red when saturated); green without
+    a limit."""
+    out = np.empty(f.shape + (4,))
     if not limit:
-        return 0.1, 0.8, 0.2, 1.0
-    r = min(abs(f) / limit, 1.0)
-    if r >= 1.0 - 1e-9:
-        return 1.0, 0.0, 0.0, 1.0
-    return 0.1 + 0.8 * r, 0.8 * (1.0 - r) + 0.2 * r, 0.2 * (1.0 - r), 1.0
+        out[:] = (0.1, 0.8, 0.2, 1.0)
+        return out
+    r = np.minimum(np.abs(f) / limit, 1.0)
+    out[..., 0] = 0.1 + 0.8 * r
+    out[..., 1] = 0.8 * (1.0 - r) + 0.2 * r
+    out[..., 2] = 0.2 * (1.0 - r)
+    out[..., 3] = 1.0
+    out[r >= 1.0 - 1e-9] = (1.0, 0.0, 0.0, 1.0)
+    return out
 
 
 _BOX, _SPHERE = int(mujoco.mjtGeom.mjGEOM_BOX), int(mujoco.mjtGeom.mjGEOM_SPHERE)
@@ -205,10 +286,11 @@ def road_speed(road) -> float:
     return v if v > 0 else DISPLAY_SPEED
 
 
-def build(compiled, probes, tr, i: int, sl: str, ticks: np.ndarray, poses: np.ndarray,
-          road: np.ndarray, speed: float, segments: list | None = None) -> Scene:
-    """The :class:`Scene` of simulation ``i`` (slug ``sl``) at ``ticks``: ``poses`` from :func:`poses`,
-    ``road`` ``(samples + 1, corners)`` the road profile under each wheel at each tick of the whole run.
+def build(compiled, probes, tr, i: int, sl: str, ticks: np.ndarray, times_ns: list[int], poses: np.ndarray,
+          road: np.ndarray, speed: float, lines: list | None = None) -> Scene:
+    """The :class:`Scene` of simulation ``i`` (slug ``sl``) at ``ticks`` (log times ``times_ns``):
+    ``poses`` from :func:`poses`, ``road`` ``(samples + 1, corners)`` the road profile under each
+    wheel at each tick of the whole run; ``lines``: :func:`road_lines` of this road, if known.
 
     A frame depends only on the run up to its tick and on the road (known before the run), so that
     :mod:`.live` can build frames while the run goes on, equal to the log's.
@@ -216,19 +298,60 @@ def build(compiled, probes, tr, i: int, sl: str, ticks: np.ndarray, poses: np.nd
     m = compiled.model
     bodies, names = body_names(compiled)
     frames = [f"{sl}/{n}" for n in names]
-    tf = FrameTransforms()
-    translations, rotations, stamps = [], [], []
-    for f in frames + [f"{sl}/road"]:
-        t = tf.transforms.add()
-        t.parent_frame_id, t.child_frame_id = "world", f
-        translations.append(t.translation)
-        rotations.append(t.rotation)
-        stamps.append(t.timestamp)
-    road_translation = translations.pop()
-    rotations.pop().w = 1.0
-
+    if lines is None:
+        lines = road_lines(compiled, road, tr.control_step, speed)
+    shift = speed * ticks * tr.control_step
+    values = np.hstack([poses.reshape(len(ticks), len(bodies) * 7), -shift[:, None]])
+    tf = _transforms(frames, f"{sl}/road", values, times_ns)
     deletion = SceneUpdate()
     deletion.deletions.add().type = SceneEntityDeletion.Type.ALL
+    stamp = deletion.deletions[0].timestamp
+
+    def make_deletion(_, time_ns: int) -> bytes:
+        stamp.seconds, stamp.nanos = divmod(time_ns, 1_000_000_000)
+        return deletion.SerializeToString()
+
+    deletions = copies(make_deletion, np.zeros((len(ticks), 0)), times_ns, stamps=1)
+    N = tr.command.shape[1]
+    k_in = np.minimum(ticks, max(N - 1, 0))   # the last tick has no inputs: show the one before
+    airborne = (tr.tyre_force[i][k_in] <= 0) if N else np.zeros((len(ticks), len(probes.tyre_actuator)), bool)
+    bodies_part = _bodies(compiled, probes, bodies, frames, airborne)
+    force = np.nan_to_num(tr.strut_force[i][k_in] if N else np.zeros((len(ticks), len(probes.strut_actuator))))
+    arrows = _arrows(compiled, probes, sl, bodies, names, force)
+    road_part = _road_windows(road_entities(lines, sl), shift)
+    scene = [b"".join(parts) for parts in zip(deletions, bodies_part, arrows, road_part)]
+    return Scene(tf=tf, scene=scene, lines=lines)
+
+
+def _transforms(frames: list[str], road_frame: str, values: np.ndarray, times_ns: list[int]) -> list[bytes]:
+    """``FrameTransforms`` per row of ``values`` (each body's x, y, z, qw, qx, qy, qz, then the road
+    frame's x): every body's frame, then the road's, children of ``world``."""
+    tf = FrameTransforms()
+    stamps, fields = [], []
+    for f in frames + [road_frame]:
+        t = tf.transforms.add()
+        t.parent_frame_id, t.child_frame_id = "world", f
+        stamps.append(t.timestamp)
+        fields.append((t.translation, t.rotation))
+    road_translation, road_rotation = fields.pop()
+    road_rotation.w = 1.0
+    nb = len(frames)
+
+    def make(v: list[float], time_ns: int) -> bytes:
+        sec, nsec = divmod(time_ns, 1_000_000_000)
+        for s in stamps:
+            s.seconds, s.nanos = sec, nsec
+        for b, (tr, rot) in enumerate(fields):
+            tr.x, tr.y, tr.z, rot.w, rot.x, rot.y, rot.z = v[7 * b:7 * b + 7]
+        road_translation.x = v[7 * nb]
+        return tf.SerializeToString()
+
+    return copies(make, values, times_ns, stamps=len(stamps))
+
+
+def _bodies(compiled, probes, bodies: list[int], frames: list[str], airborne: np.ndarray) -> list[bytes]:
+    """Per frame, the bodies' geometry: a wheel orange where ``airborne`` (frames x corners) says so."""
+    m = compiled.model
     tyre_bodies = {b: c for c, b in enumerate(_tyre_bodies(m, probes)) if b >= 0}
     static = SceneUpdate()
     wheels = []
@@ -240,10 +363,21 @@ def build(compiled, probes, tr, i: int, sl: str, ticks: np.ndarray, poses: np.nd
                 wheels.append((ground.SerializeToString(), air.SerializeToString(), tyre_bodies[b]))
         else:
             _geometry(static, m, b, f)
-    N = tr.command.shape[1]
-    k_in = np.minimum(ticks, max(N - 1, 0))   # the last tick has no inputs: show the one before
-    airborne = (tr.tyre_force[i][k_in] <= 0) if N else np.zeros((len(ticks), len(probes.tyre_actuator)), bool)
+    static_part = static.SerializeToString()
+    out, seen = [], {}
+    for row in airborne.tolist():
+        key = tuple(row)
+        part = seen.get(key)
+        if part is None:
+            part = seen[key] = static_part + b"".join(air if row[c] else ground for ground, air, c in wheels)
+        out.append(part)
+    return out
 
+
+def _arrows(compiled, probes, sl: str, bodies: list[int], names: list[str], force: np.ndarray) -> list[bytes]:
+    """Per frame, an arrow per strut: length by ``force`` (frames x struts), up for a positive force,
+    coloured by :func:`_force_colors`."""
+    m = compiled.model
     arrows = SceneUpdate()
     prims = []
     for a, (ctrl, y) in enumerate(zip(probes.strut_actuator, _strut_sides(probes))):
@@ -256,19 +390,22 @@ def build(compiled, probes, tr, i: int, sl: str, ticks: np.ndarray, poses: np.nd
         prim.pose.position.y = y
         prim.shaft_diameter, prim.head_length, prim.head_diameter = 0.02, 0.04, 0.05
         prims.append(prim)
-    force = tr.strut_force[i][k_in] if N else np.zeros((len(ticks), len(prims)))
-    force = np.nan_to_num(force)
     limit = probes.force_limit
     static_load = float(np.abs(compiled.feedforward).max()) if len(compiled.feedforward) else 0.0
     scale = limit or 2.0 * static_load or DEFAULT_FORCE_SCALE   # without a limit: the static load at half length
+    rows = force.shape[0]
+    values = np.empty((rows, len(prims), 9))
+    values[:, :, 0] = ARROW_LENGTH * np.minimum(np.abs(force) / scale, 2.0)
+    values[:, :, 1:5] = np.where((force >= 0)[:, :, None], _UP, _DOWN)
+    values[:, :, 5:] = _force_colors(force, limit)
 
-    if segments is None:   # or those of an earlier call on the same run and road
-        segments = _road_segments(compiled, road, tr.control_step, speed, sl)
-    return Scene(tf=tf, bodies=list(zip(translations, rotations)), stamps=stamps,
-                 road_translation=road_translation, poses=poses.tolist(), ticks=ticks.tolist(), dt=tr.control_step,
-                 speed=speed, deletion=deletion, static=static.SerializeToString(), wheels=wheels,
-                 airborne=airborne.tolist(), arrows=arrows, arrow_prims=prims, force=force.tolist(),
-                 force_scale=scale, force_limit=limit, segments=segments)
+    def make(v: list[float], _) -> bytes:
+        for a, prim in enumerate(prims):
+            o, c = prim.pose.orientation, prim.color
+            prim.shaft_length, o.x, o.y, o.z, o.w, c.r, c.g, c.b, c.a = v[9 * a:9 * a + 9]
+        return arrows.SerializeToString()
+
+    return copies(make, values.reshape(rows, 9 * len(prims)), [0] * rows, stamps=0)
 
 
 def _strut_sides(probes) -> list[float]:
@@ -280,12 +417,12 @@ def _strut_sides(probes) -> list[float]:
     return out
 
 
-def _road_segments(compiled, road: np.ndarray, dt: float, speed: float, sl: str) -> list:
-    """The road under each wheel as line segments in the road frame, each serialized once."""
+def road_lines(compiled, road: np.ndarray, dt: float, speed: float) -> list[tuple[str, float, float, bytes]]:
+    """The road under each wheel as line segments in the road frame: ``(name, first x, last x,
+    serialized LinePrimitive)``, the same for every simulation on this road."""
     out = []
     if road.size == 0:
         return out
-    n = road.shape[0]
     x_step = speed * dt
     stride = max(1, int(round(0.01 / x_step)))        # at most a point per cm of road
     per_segment = max(2, int(round(SEGMENT / (x_step * stride))))
@@ -294,21 +431,47 @@ def _road_segments(compiled, road: np.ndarray, dt: float, speed: float, sl: str)
         idx = _keep(road[:, c], stride)
         for s0 in range(0, len(idx) - 1, per_segment):
             sel = idx[s0:s0 + per_segment + 1]     # segments share their end points
-            update = SceneUpdate()
-            e = update.entities.add()
-            e.id = f"{sl}/road_{c}_{s0}"
-            e.frame_id = f"{sl}/road"
-            e.frame_locked = True
-            line = e.lines.add()
-            line.type = LinePrimitive.Type.LINE_STRIP
-            line.thickness = 0.01
-            line.scale_invariant = False
+            line = LinePrimitive(type=LinePrimitive.Type.LINE_STRIP, thickness=0.01, scale_invariant=False)
             line.pose.orientation.w = 1.0
             _rgba(line.color, (0.9, 0.9, 0.9, 1.0))
             for k in sel:
                 p = line.points.add()
                 p.x, p.y, p.z = float(base[0] + speed * k * dt), float(base[1]), float(base[2] + road[k, c])
-            out.append((base[0] + speed * sel[0] * dt, base[0] + speed * sel[-1] * dt, update.SerializeToString()))
+            out.append((f"road_{c}_{s0}", base[0] + speed * sel[0] * dt, base[0] + speed * sel[-1] * dt,
+                        line.SerializeToString()))
+    return out
+
+
+def road_entities(lines: list, sl: str) -> list[tuple[float, float, bytes]]:
+    """:func:`road_lines` as simulation ``sl``'s entities (in its road frame): ``(first x, last x,
+    serialized SceneUpdate)``."""
+    out = []
+    for name, x0, x1, line in lines:
+        update = SceneUpdate()
+        e = update.entities.add()
+        e.id = f"{sl}/{name}"
+        e.frame_id = f"{sl}/road"
+        e.frame_locked = True
+        e.lines.add().MergeFromString(line)
+        out.append((x0, x1, update.SerializeToString()))
+    return out
+
+
+def _road_windows(entities: list, shift: np.ndarray) -> list[bytes]:
+    """Per frame, the road segments from ``BEHIND`` behind to ``AHEAD`` ahead of the wheels, the road
+    frame moved by ``shift``."""
+    if not entities:
+        return [b""] * len(shift)
+    x0 = np.array([e[0] for e in entities])
+    x1 = np.array([e[1] for e in entities])
+    shown = (x1[None, :] >= (shift - BEHIND)[:, None]) & (x0[None, :] <= (shift + AHEAD)[:, None])
+    out, seen = [], {}
+    for row, key in zip(shown, np.packbits(shown, axis=1)):
+        key = key.tobytes()
+        part = seen.get(key)
+        if part is None:
+            part = seen[key] = b"".join(data for (_, _, data), s in zip(entities, row) if s)
+        out.append(part)
     return out
 
 
@@ -331,17 +494,17 @@ def poses(compiled, tr, i: int, ticks: np.ndarray, data: mujoco.MjData | None = 
     """``(len(ticks), bodies, 7)`` world position and quaternion (w, x, y, z) of each shown body,
     the road patches at the road's height; ``data``: an ``MjData`` of the model to use (it is overwritten)."""
     m = compiled.model
-    bodies, _ = body_names(compiled)
+    bodies, _ = body_names(compiled)   # every body but the world: 1..nbody - 1
     d = mujoco.MjData(m) if data is None else data
     out = np.zeros((len(ticks), len(bodies), 7))
-    qpos = tr.qpos[i]
-    surge = list(surge_qpos(compiled))   # a rolling car: the view rides with it, the road moving under it
-    for j, k in enumerate(ticks):
-        d.qpos[:] = qpos[k]
-        d.qpos[surge] = 0.0
-        mujoco.mj_kinematics(m, d)
-        out[j, :, :3] = d.xpos[bodies]
-        out[j, :, 3:] = d.xquat[bodies]
+    qpos = tr.qpos[i][ticks]   # a copy
+    qpos[:, list(surge_qpos(compiled))] = 0.0   # a rolling car: the view rides with it, the road moving under it
+    xpos, xquat, kinematics = d.xpos, d.xquat, mujoco.mj_kinematics
+    for j in range(len(ticks)):
+        d.qpos[:] = qpos[j]
+        kinematics(m, d)
+        out[j, :, :3] = xpos[1:]
+        out[j, :, 3:] = xquat[1:]
     h = road_heights(compiled, tr, i)
     for r, mocap in enumerate(compiled.road_mocap):   # road patches follow the road height
         if mocap < 0 or not len(h):
