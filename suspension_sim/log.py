@@ -1,14 +1,20 @@
 """Every run as one MCAP file, readable by Foxglove, and read back into arrays.
 
-The layout of a log (format version ``FORMAT_VERSION`` = 2; every message protobuf):
+The layout of a log (format version ``FORMAT_VERSION`` = 3; every message protobuf):
 
-* ``/sim/<slug>/signals`` (``suspension_sim.Signals``): one packed message per
-  control tick and simulation, named scalar (double) fields (plant states by
+* ``/signals`` (``suspension_sim.Signals``): one packed message per control
+  tick, holding a ``suspension_sim.SimulationSignals`` per simulation (field
+  ``<slug>``, ``sim_<slug>`` where the slug starts with a digit: run metadata
+  ``signal_simulations``) of named scalar (double) fields (plant states by
   name, ``qpos_i``/``qvel_i``/``act_i``, ``road_<corner>``, ``command_<a>``,
   ``ctrl_<a>``, ``strut_force_<a>``, ``rate_limited_<a>``, ``tyre_force_<c>``,
   ``tyre_length_<c>``, ``travel_<c>``, ``lift_off_<c>``, ``body_acc``; flags
   are 0/1).  The last tick (``t = N dt``) holds the states; its inputs are
-  NaN.  Foxglove's Plot panel plots ``/sim/nominal/signals.body_acc``.
+  NaN.  Foxglove's Plot panel plots ``/signals.nominal.body_acc``.  (Format
+  2 had a topic ``/sim/<slug>/signals`` per simulation, its messages those of
+  one simulation: a message per tick and simulation, 17 times as many
+  messages for the full car's 17 simulations, which cost more to write than
+  their bytes.)
 * ``/sim/<slug>/tf`` (``foxglove.FrameTransforms``) and ``/sim/<slug>/scene``
   (``foxglove.SceneUpdate``): the 3D view (:mod:`.scene`: bodies, strut
   force arrows, the road line, airborne wheels), at >= 60 Hz.
@@ -30,8 +36,8 @@ The layout of a log (format version ``FORMAT_VERSION`` = 2; every message protob
 (``foxglove-sdk``: ``open_mcap``, channels, metadata, attachments); the
 signals are packed by numpy into their own protobuf message, whose
 descriptor is built with ``google.protobuf``.  ``benchmarks/log_overhead.py``
-measures the alternatives.  Format 1 (JSON ``foxglove.*`` messages, JSON
-Schema) is still read.
+measures the alternatives.  Formats 1 (JSON ``foxglove.*`` messages, JSON
+Schema) and 2 are still read.
 
 Log time is simulation time: 0 ns is t = 0 (never wall-clock time).
 Messages are built after the run, off the simulation loop; :func:`record`
@@ -68,8 +74,8 @@ from .metrics import CORNERS, corner_name
 from .runner import Status, Trajectories
 
 FORMAT = "suspension_sim.log"
-FORMAT_VERSION = 2
-READABLE_VERSIONS = ("1", "2")
+FORMAT_VERSION = 3
+READABLE_VERSIONS = ("1", "2", "3")
 SCENE_RATE = scene3d.SCENE_RATE
 INFO, WARNING, ERROR = LogMessage.INFO, LogMessage.WARNING, LogMessage.ERROR
 LOG_SCHEMA = scene3d.schema(LogMessage)
@@ -77,34 +83,61 @@ LOG_SCHEMA = scene3d.schema(LogMessage)
 
 # ---------------------------------------------------------------- the signals: protobuf, packed by numpy
 #
-# A tick is a proto3 message of doubles, one field per signal, all present, in
-# field-number order.  Its wire format is fixed (a tag, then 8 bytes, per field),
-# so a whole simulation's ticks are one numpy structured array written with
-# tobytes(): no per-message Python work but a slice (~1 us per tick, against
-# ~50 us to fill and serialize a protobuf class of the same 80 fields).
+# A simulation's tick is a proto3 message of doubles, one field per signal, all
+# present, in field-number order.  Its wire format is fixed (a tag, then 8 bytes,
+# per field), and so is that of a tick of the whole run (format 3: a field per
+# simulation holding its message), so every tick of every simulation is one numpy
+# array written with tobytes(): no per-message Python work but a slice (~1 us per
+# tick, against ~50 us to fill and serialize a protobuf class of the same 80
+# fields), and one message per tick to log, not one per tick and simulation.
 
-SIGNALS_MESSAGE = "suspension_sim.Signals"
+SIGNALS_MESSAGE = "suspension_sim.Signals"              # format 3: a tick of the run; format 2: of one simulation
+SIMULATION_MESSAGE = "suspension_sim.SimulationSignals"  # format 3: a tick of one simulation
+SIGNALS_TOPIC = "/signals"
 
 
-def signals_schema(names: list[str]) -> bytes:
-    """The ``FileDescriptorSet`` of ``message Signals { double <name> = <i + 1>; ... }`` (proto3)."""
+def _message(file, name: str, fields: list[str], type_name: str | None = None) -> None:
+    F = descriptor_pb2.FieldDescriptorProto
+    message = file.message_type.add(name=name)
+    for i, n in enumerate(fields):
+        if type_name is None:
+            message.field.add(name=n, number=i + 1, type=F.TYPE_DOUBLE, label=F.LABEL_OPTIONAL)
+        else:
+            message.field.add(name=n, number=i + 1, type=F.TYPE_MESSAGE, type_name=type_name, label=F.LABEL_OPTIONAL)
+
+
+def signals_schema(names: list[str], simulations: list[str] | None = None) -> bytes:
+    """The ``FileDescriptorSet`` (proto3) of ``message Signals { double <name> = <i + 1>; ... }``, or with
+    ``simulations`` (format 3) of ``message Signals { SimulationSignals <simulation> = <i + 1>; ... }`` and
+    ``message SimulationSignals { double <name> = <i + 1>; ... }``."""
     file = descriptor_pb2.FileDescriptorProto(name="suspension_sim/signals.proto", package="suspension_sim",
                                               syntax="proto3")
-    message = file.message_type.add(name="Signals")
-    for i, n in enumerate(names):
-        message.field.add(name=n, number=i + 1, type=descriptor_pb2.FieldDescriptorProto.TYPE_DOUBLE,
-                          label=descriptor_pb2.FieldDescriptorProto.LABEL_OPTIONAL)
+    if simulations is None:
+        _message(file, "Signals", names)
+    else:
+        _message(file, "Signals", simulations, type_name=f".{SIMULATION_MESSAGE}")
+        _message(file, "SimulationSignals", names)
     return descriptor_pb2.FileDescriptorSet(file=[file]).SerializeToString()
+
+
+def simulation_fields(slugs: list[str]) -> list[str]:
+    """The field of each simulation in the run's signals message: its slug, ``sim_<slug>`` where the
+    slug is not a protobuf name (starts with a digit)."""
+    return _unique([s if re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", s) else f"sim_{s}" for s in slugs])
+
+
+def _varint(value: int) -> list[int]:
+    out = []
+    while True:
+        b, value = value & 0x7F, value >> 7
+        out.append(b | (0x80 if value else 0))
+        if not value:
+            return out
 
 
 def _tag(number: int) -> list[int]:
     """The varint key of double field ``number`` (wire type 1)."""
-    key, out = number << 3 | 1, []
-    while True:
-        b, key = key & 0x7F, key >> 7
-        out.append(b | (0x80 if key else 0))
-        if not key:
-            return out
+    return _varint(number << 3 | 1)
 
 
 def _blocks(n: int) -> list[tuple[int, int, int, np.ndarray]]:
@@ -127,17 +160,36 @@ def _size(n: int) -> int:
     return sum(c * (t.shape[1] + 8) for _, c, _, t in _blocks(n))
 
 
-def pack_signals(a: np.ndarray) -> list[bytes]:
-    """Rows of ``a`` (ticks x fields) as protobuf messages: a few strided numpy copies, then slices."""
+def _pack_rows(a: np.ndarray, rec: np.ndarray | None = None) -> np.ndarray:
+    """Rows of ``a`` (ticks x fields) as ``(ticks, bytes)`` uint8 (into ``rec`` if given): each row a
+    message of double fields."""
     rows, n = a.shape
-    size = _size(n)
-    rec = np.empty((rows, size), np.uint8)
+    rec = np.empty((rows, _size(n)), np.uint8) if rec is None else rec
     for lo, count, at, tags in _blocks(n):
         block = _view(rec, at, count, tags.shape[1])
         block["k"] = tags
         block["v"] = a[:, lo:lo + count]
-    data = rec.tobytes()
-    return [data[j:j + size] for j in range(0, rows * size, size)]
+    return rec
+
+
+def _unpack_rows(rec: np.ndarray, n: int) -> np.ndarray:
+    """Inverse of :func:`_pack_rows`; ValueError if a row is not in that exact layout."""
+    values = np.empty((rec.shape[0], n))
+    for lo, count, at, tags in _blocks(n):
+        block = _view(rec, at, count, tags.shape[1])
+        if not (block["k"] == tags).all():
+            raise ValueError("signals message with unexpected field tags")
+        values[:, lo:lo + count] = block["v"]
+    return values
+
+
+def _split(rec: np.ndarray) -> list[bytes]:
+    return [row.tobytes() for row in rec]   # one copy per row (slicing one tobytes() copies twice)
+
+
+def pack_signals(a: np.ndarray) -> list[bytes]:
+    """Rows of ``a`` (ticks x fields) as protobuf messages (one simulation's, format 2)."""
+    return _split(_pack_rows(a))
 
 
 def unpack_signals(messages: list[bytes], n: int) -> np.ndarray:
@@ -145,15 +197,47 @@ def unpack_signals(messages: list[bytes], n: int) -> np.ndarray:
     size = _size(n)
     if any(len(m) != size for m in messages):
         raise ValueError("signals message of unexpected length")
-    rows = len(messages)
-    rec = np.frombuffer(b"".join(messages), np.uint8).reshape(rows, size)
-    values = np.empty((rows, n))
-    for lo, count, at, tags in _blocks(n):
-        block = _view(rec, at, count, tags.shape[1])
-        if not (block["k"] == tags).all():
-            raise ValueError("signals message with unexpected field tags")
-        values[:, lo:lo + count] = block["v"]
-    return values
+    return _unpack_rows(np.frombuffer(b"".join(messages), np.uint8).reshape(len(messages), size), n)
+
+
+def _run_layout(nsim: int, n: int) -> tuple[int, list[tuple[np.ndarray, int]]]:
+    """The wire layout of a tick of the run (format 3): its size, and per simulation its field's key
+    and length (bytes) and where its message starts."""
+    size, at, out = _size(n), 0, []
+    for i in range(nsim):
+        head = np.array(_varint((i + 1) << 3 | 2) + _varint(size), np.uint8)   # field i + 1, length-delimited
+        out.append((head, at + len(head)))
+        at += len(head) + size
+    return at, out
+
+
+def pack_run_signals(a: np.ndarray) -> list[bytes]:
+    """``a`` (simulations x ticks x fields) as one Signals message per tick (format 3) holding every
+    simulation's SimulationSignals."""
+    nsim, rows, n = a.shape
+    total, layout = _run_layout(nsim, n)
+    size = _size(n)
+    rec = np.empty((rows, total), np.uint8)
+    for i, (head, at) in enumerate(layout):
+        rec[:, at - len(head):at] = head
+        _pack_rows(a[i], rec[:, at:at + size])
+    return _split(rec)
+
+
+def unpack_run_signals(messages: list[bytes], nsim: int, n: int) -> np.ndarray:
+    """Inverse of :func:`pack_run_signals`: ``(simulations, ticks, fields)``; ValueError if a message is
+    not in that exact layout."""
+    total, layout = _run_layout(nsim, n)
+    if any(len(m) != total for m in messages):
+        raise ValueError("signals message of unexpected length")
+    rec = np.frombuffer(b"".join(messages), np.uint8).reshape(len(messages), total)
+    size = _size(n)
+    out = np.empty((nsim, len(messages), n))
+    for i, (head, at) in enumerate(layout):
+        if not (rec[:, at - len(head):at] == head).all():
+            raise ValueError("signals message with unexpected simulation fields")
+        out[i] = _unpack_rows(rec[:, at:at + size], n)
+    return out
 
 
 def _view(rec: np.ndarray, at: int, count: int, w: int) -> np.ndarray:
@@ -488,18 +572,18 @@ def record(scenario, run, trajectories: Trajectories, metrics=None, ticks: tuple
     if not 0 <= lo <= hi <= N + 1:
         raise ValueError(f"ticks {ticks} outside the run's 0..{N}")
     fields = _signal_fields(layout)
-    signals = signals_schema(fields)
+    sim_fields = simulation_fields(slugs)
     tf_schema = scene3d.schema(scene3d.FrameTransforms)
     scene_schema = scene3d.schema(scene3d.SceneUpdate)
     speed = scene3d.road_speed(run.road)
     frame_ticks = np.arange(-(-lo // stride) * stride, hi, stride)
     frame_times = [ticks_ns[k] for k in frame_ticks.tolist()]
     profile = run.heights if run.heights.shape[0] >= N + 1 else None   # the road, known before the run
-    rows = _signal_rows(tr, probes[0], lo, hi, len(fields))
     known_lines: list[tuple[np.ndarray, np.ndarray, list]] = []   # (road base, road, line): one per road
 
-    topics: list[Topic] = []
+    topics = [Topic(SIGNALS_TOPIC, SIGNALS_MESSAGE, signals_schema(fields, sim_fields))]
     rec = Recording(topics, [], [], ticks_ns, (lo, hi), stride=stride)
+    rec.signals.append((0, pack_run_signals(_signal_values(tr, probes[0], lo, hi, len(fields)))))
     for i, sl in enumerate(slugs):
         c = run.models[i]
         road = scene3d.road_heights(c, tr, i) if profile is None else profile
@@ -515,19 +599,17 @@ def record(scenario, run, trajectories: Trajectories, metrics=None, ticks: tuple
         if reuse is not None:
             reuse[("lines", i)] = view.lines
         base = len(topics)
-        topics += [Topic(f"/sim/{sl}/signals", SIGNALS_MESSAGE, signals),
-                   Topic(f"/sim/{sl}/tf", "foxglove.FrameTransforms", tf_schema),
+        topics += [Topic(f"/sim/{sl}/tf", "foxglove.FrameTransforms", tf_schema),
                    Topic(f"/sim/{sl}/scene", "foxglove.SceneUpdate", scene_schema),
                    Topic(f"/sim/{sl}/events", "foxglove.Log", LOG_SCHEMA)]
-        rec.signals.append((base, rows[i]))
-        rec.frames.append((base + 1, view.tf, view.scene))
+        rec.frames.append((base, view.tf, view.scene))
         events = [(min(max(t_ns, 0), ticks_ns[-1]), level, msg)
                   for t_ns, level, msg in _events(scenario, tr, i, probes[i], acts, dt)]
         at = np.searchsorted(tick_array, [e[0] for e in events], side="right") - 1
         for k, (t_ns, level, msg) in zip(at.tolist(), events):   # each event with the tick it follows
             k = max(k, 0)
             if lo <= k < hi:
-                rec.events.setdefault(k, []).append((base + 3, t_ns, log_message(t_ns, level, msg)))
+                rec.events.setdefault(k, []).append((base + 2, t_ns, log_message(t_ns, level, msg)))
 
     if ticks is not None:
         return rec
@@ -536,7 +618,7 @@ def record(scenario, run, trajectories: Trajectories, metrics=None, ticks: tuple
         "physics_step": repr(tr.physics_step), **_step_record(run), "samples": str(N),
         "status": json.dumps([{"ok": s.ok, "stopped_at": s.stopped_at, "reason": s.reason} for s in tr.status]),
         "interrupted": json.dumps(bool(tr.interrupted)), "layout": json.dumps(layout.to_json()),
-        "signal_fields": json.dumps(fields),
+        "signal_fields": json.dumps(fields), "signal_simulations": json.dumps(sim_fields),
         "controller": run.controller.name, "road": json.dumps(run.road.describe(), default=str)})]
     for sl, params in zip(slugs, tr.parameters):
         rec.metadata.append((f"parameters/{sl}", {k: repr(float(v)) if isinstance(v, (int, float)) else str(v)
@@ -555,12 +637,12 @@ def _signal_fields(layout: SignalColumns) -> list[str]:
     return ["t"] + states + inputs + layout.lift_off + layout.rate_limited
 
 
-def _signal_rows(tr: Trajectories, p0, lo: int, hi: int, n_fields: int) -> list[list[bytes]]:
-    """Per simulation, the signals message of each tick ``lo..hi - 1`` (:func:`_signal_fields` order):
-    every simulation's values in one array, packed at once.  The last tick (N) has states only."""
+def _signal_values(tr: Trajectories, p0, lo: int, hi: int, n_fields: int) -> np.ndarray:
+    """``(simulations, ticks lo..hi - 1, fields)``: the signals (:func:`_signal_fields` order).  The
+    last tick (N) has states only (its inputs NaN)."""
     dt, N, nsim = tr.control_step, tr.command.shape[1], tr.nsim
     n, u = hi - lo, max(0, min(hi, N) - lo)   # ticks, of which those with inputs
-    a = np.full((nsim, n, n_fields), np.nan)
+    a = np.empty((nsim, n, n_fields))
     a[:, :, 0] = np.arange(lo, hi) * dt
     col = 1
     travel_q = list(p0.travel_qpos)
@@ -571,6 +653,7 @@ def _signal_rows(tr: Trajectories, p0, lo: int, hi: int, n_fields: int) -> list[
         col += w
     a[:, :, col:col + travel.shape[2]] = travel
     col += travel.shape[2]
+    a[:, u:, col:] = np.nan   # the last tick's inputs
     a[:, :u, col] = np.diff(tr.qvel[:, lo:lo + u + 1, p0.heave_dof], axis=1) / dt   # body_acc
     col += 1
     inputs = [np.broadcast_to(tr.road[lo:lo + u], (nsim,) + tr.road[lo:lo + u].shape)]
@@ -581,8 +664,7 @@ def _signal_rows(tr: Trajectories, p0, lo: int, hi: int, n_fields: int) -> list[
         a[:, :u, col:col + w] = part
         col += w
     assert col == n_fields
-    packed = pack_signals(a.reshape(nsim * n, n_fields))
-    return [packed[i * n:(i + 1) * n] for i in range(nsim)]
+    return a
 
 
 def write_recording(path: str | Path, rec: Recording) -> Path:
@@ -920,7 +1002,6 @@ def _read(path: Path, signals: bool) -> Log:
         layout = json.loads(_record(meta, "run", "layout", path))
         N = int(_record(meta, "run", "samples", path))
         dt = float(_record(meta, "run", "control_step", path))
-        index = {sl: i for i, sl in enumerate(slugs)}
         events: dict[str, list] = {sl: [] for sl in slugs}
         for _, ch, msg in reader.iter_messages(topics=[f"/sim/{sl}/events" for sl in slugs]):
             events[ch.topic.split("/")[2]].append((msg.log_time / 1e9, *decode_event(msg.data)))
@@ -938,14 +1019,7 @@ def _read(path: Path, signals: bool) -> Log:
             if missing:
                 raise SuspensionSimError(f"signal fields {missing[:3]} not in the log's signal layout",
                                          file=str(path))
-            per_sim: list[dict[int, bytes]] = [{} for _ in slugs]
-            for _, ch, msg in reader.iter_messages(topics=[f"/sim/{sl}/signals" for sl in slugs]):
-                per_sim[index[ch.topic.split("/")[2]]][int(round(msg.log_time / 1e9 / dt))] = msg.data
-            for i, msgs in enumerate(per_sim):
-                if sorted(msgs) != list(range(N + 1)):
-                    raise SuspensionSimError(f"simulation {slugs[i]}: {len(msgs)} signal messages, "
-                                             f"expected {N + 1}", file=str(path))
-                a = unpack_signals([msgs[k] for k in range(N + 1)], len(fields))
+            for i, a in enumerate(_signal_arrays(reader, version, slugs, N, dt, len(fields), path)):
                 for name, key in (("x", "states"), ("qpos", "qpos"), ("qvel", "qvel"), ("act", "act")):
                     arrays[name][i] = a[:, [col[n] for n in layout[key]]]
                 for name in ("command", "ctrl", "strut_force", "rate_limited", "tyre_force", "tyre_length"):
@@ -959,6 +1033,30 @@ def _read(path: Path, signals: bool) -> Log:
                           interrupted=json.loads(_record(meta, "run", "interrupted", path)), **arrays)
         tr.rate_limited = tr.rate_limited.astype(bool)
         return Log(tr, slugs, meta, attachments, events, topics, duration)
+
+
+def _signal_arrays(reader, version: str, slugs: list[str], N: int, dt: float, n_fields: int, path: Path):
+    """Per simulation, its signals ``(N + 1, fields)``: from ``/signals`` (format 3, every simulation in
+    each tick's message) or ``/sim/<slug>/signals`` (formats 1 and 2, a message per simulation and tick)."""
+    tick = lambda msg: int(round(msg.log_time / 1e9 / dt))
+    if version == "3":
+        if not slugs:
+            return []
+        msgs = {tick(msg): msg.data for _, _, msg in reader.iter_messages(topics=[SIGNALS_TOPIC])}
+        if sorted(msgs) != list(range(N + 1)):
+            raise SuspensionSimError(f"{len(msgs)} signal messages, expected {N + 1}", file=str(path))
+        return list(unpack_run_signals([msgs[k] for k in range(N + 1)], len(slugs), n_fields))
+    index = {sl: i for i, sl in enumerate(slugs)}
+    per_sim: list[dict[int, bytes]] = [{} for _ in slugs]
+    for _, ch, msg in reader.iter_messages(topics=[f"/sim/{sl}/signals" for sl in slugs]):
+        per_sim[index[ch.topic.split("/")[2]]][tick(msg)] = msg.data
+    out = []
+    for i, msgs in enumerate(per_sim):
+        if sorted(msgs) != list(range(N + 1)):
+            raise SuspensionSimError(f"simulation {slugs[i]}: {len(msgs)} signal messages, "
+                                     f"expected {N + 1}", file=str(path))
+        out.append(unpack_signals([msgs[k] for k in range(N + 1)], n_fields))
+    return out
 
 
 def _protobuf_event(data: bytes) -> tuple[int, str]:

@@ -30,7 +30,6 @@ setting some 60 fields per frame through protobuf's Python API.
 from __future__ import annotations
 
 import functools
-import struct
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -146,31 +145,44 @@ def copies(make: Callable[[list[float], int], bytes], values: np.ndarray, times_
         if len(stamp_at):
             s = np.frombuffer(b"".join([stamp[j] for j in js]), np.uint8).reshape(len(js), length)
             a[:, stamp_at] = np.tile(s, (1, len(stamp_at) // length))
-        data, size = a.tobytes(), len(template)
-        for r, j in enumerate(js):
-            out[j] = data[r * size:(r + 1) * size]
+        for j, row in zip(js, a):
+            out[j] = row.tobytes()
     return out
 
 
 def _places(template: bytes, sentinel: np.ndarray, stamp: bytes, stamps: int, key: int):
     """The byte indices of the sentinel doubles (8 each, in order) and of the timestamps (``stamps``
     times ``len(stamp)``) in ``template``: each double found exactly once, none overlapping; or None."""
-    doubles = []
-    for x in sentinel.tolist():
-        pattern = struct.pack("<d", x)
-        at = template.find(pattern)
-        if at < 0 or template.find(pattern, at + 1) >= 0:
-            return None
-        doubles.append(at)
+    doubles = _doubles_at(template, sentinel)
+    if doubles is None:
+        return None
     stamp_at = [p + 2 for p in _find_all(template, bytes([key, len(stamp)]) + stamp)] if stamp else []
     if stamp and len(stamp_at) != stamps:
         return None
     d = (np.asarray(doubles, int)[:, None] + np.arange(8)).ravel()
     s = (np.asarray(stamp_at, int)[:, None] + np.arange(len(stamp))).ravel()
-    every = np.concatenate([d, s])
-    if len(np.unique(every)) != len(every):
+    if np.bincount(np.concatenate([d, s]), minlength=len(template)).max(initial=0) > 1:
         return None
     return d, s
+
+
+def _doubles_at(template: bytes, sentinel: np.ndarray) -> list[int] | None:
+    """Where each of the ``sentinel`` doubles starts in ``template``, each found exactly once, or None:
+    every 8-byte window of the template compared with them at once, at each of the 8 alignments."""
+    keys = sentinel.view("<u8")
+    if not len(keys):
+        return []
+    order = np.argsort(keys)
+    sorted_keys = keys[order]
+    where: list[list[int]] = [[] for _ in keys]
+    for offset in range(min(8, len(template))):
+        words = np.frombuffer(template, "<u8", count=(len(template) - offset) // 8, offset=offset)
+        i = np.searchsorted(sorted_keys, words).clip(max=len(keys) - 1)
+        for w in np.flatnonzero(sorted_keys[i] == words):
+            where[order[i[w]]].append(offset + 8 * int(w))
+    if any(len(at) != 1 for at in where):
+        return None
+    return [at[0] for at in where]
 
 
 # ---------------------------------------------------------------- the scene of one simulation

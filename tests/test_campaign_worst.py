@@ -111,7 +111,7 @@ def test_each_log_reproduces_its_row_opens_and_replays(worst, capsys):
         res = replay(path)
         assert res.ok and res.identical, res.summary()
         assert main(["inspect", str(path)]) == 0
-    assert "/sim/nominal/signals" in capsys.readouterr().out
+    assert "/signals" in capsys.readouterr().out
 
 
 def test_a_rerun_keeps_finished_logs_and_redoes_a_torn_one(worst, capsys):

@@ -76,5 +76,5 @@ def test_inspect_quick_reads_only_the_summary(log, tmp_path, capsys):
     bad = tmp_path / "header.mcap"
     bad.write_bytes(DAMAGE["one header byte"](log.read_bytes()))
     assert main(["inspect", "--quick", str(bad)]) == 0
-    assert "/sim/nominal/signals" in capsys.readouterr().out
+    assert "/signals" in capsys.readouterr().out
     assert main(["inspect", str(bad)]) == 2

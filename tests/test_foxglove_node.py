@@ -23,6 +23,7 @@ from suspension_sim.cli import main
 REPO = Path(__file__).resolve().parents[1]
 NODE_DIR = REPO / "tests" / "node"
 FORMAT1 = REPO / "tests" / "fixtures" / "format1_quarter.mcap"
+FORMAT2 = REPO / "tests" / "fixtures" / "format2_quarter.mcap"
 
 SCENARIO = lift_off("foxglove validation", fault_time=0.05, duration=0.2)
 
@@ -68,7 +69,7 @@ def test_foxglove_reader_reads_and_every_topic_validates(fresh_log):
     assert out["unvalidated"] == []          # every message of every topic
     v = out["validated"]
     assert set(v) == {"suspension_sim.Signals", "foxglove.FrameTransforms", "foxglove.SceneUpdate", "foxglove.Log"}
-    assert v["suspension_sim.Signals"] == 3 * 201 and v["foxglove.SceneUpdate"] == v["foxglove.FrameTransforms"] > 0
+    assert v["suspension_sim.Signals"] == 201 and v["foxglove.SceneUpdate"] == v["foxglove.FrameTransforms"] > 0
     assert v["foxglove.Log"] > 0    # the fault, the lift-off
     assert v["foxglove.Log"] + sum(v[k] for k in v if k != "foxglove.Log") == out["messages"]
 
@@ -77,6 +78,12 @@ def test_a_format1_log_still_validates(fresh_log):
     rc, out = _validate(FORMAT1)
     assert rc == 0 and out["ok"], out["errors"]
     assert out["unvalidated"] == [] and out["validated"]["foxglove.SceneUpdate"] > 0
+
+
+def test_a_format2_log_still_validates(fresh_log):
+    rc, out = _validate(FORMAT2)
+    assert rc == 0 and out["ok"], out["errors"]
+    assert out["unvalidated"] == [] and out["validated"]["suspension_sim.Signals"] == 3 * 201
 
 
 def test_validator_rejects_a_truncated_file(fresh_log, tmp_path):

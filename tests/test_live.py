@@ -133,7 +133,7 @@ def test_a_client_receives_the_logs_messages_while_the_run_goes_on(tmp_path):
     def first() -> None:
         during.append((proc.log.exists(), proc.p.poll()))
 
-    subs, received, times = asyncio.run(_receive(url, topics_expected=3 * 4, on_first=first))
+    subs, received, times = asyncio.run(_receive(url, topics_expected=1 + 3 * 3, on_first=first))
     assert proc.wait() == 0, "".join(proc.stderr)
     err = "".join(proc.stderr)
     assert "live: stream finished" in err
@@ -169,7 +169,7 @@ def test_ctrl_c_ends_the_stream_cleanly_and_the_log_is_whole(tmp_path):
     proc = Process(tmp_path, speed=0.02)    # 0.2 s simulated take 10 s: interrupted well before the end
     url = proc.url()
     log_before = []
-    subs, received, _ = asyncio.run(_receive(url, topics_expected=3 * 4, stop_after=50, on_stop=lambda: (
+    subs, received, _ = asyncio.run(_receive(url, topics_expected=1 + 3 * 3, stop_after=50, on_stop=lambda: (
         log_before.append(proc.log.exists()), proc.p.send_signal(signal.SIGINT))))
     rc = proc.wait()
     err = "".join(proc.stderr)

@@ -112,13 +112,15 @@ def test_timestamps_are_simulation_time_and_mcap_validates(case):
                 official[s.name].DESCRIPTOR.file.CopyToProto(ref)
                 assert mine[ref.name] == ref
         times, scene_times, count = [], [], 0
-        signals = _signals_class(summary.schemas[topics["/sim/nominal/signals"].schema_id].data)
+        signals = _signals_class(summary.schemas[topics["/signals"].schema_id].data)
         for schema, channel, message in reader.iter_messages(log_time_order=False):
             count += 1
             assert message.log_time == message.publish_time
-            if channel.topic == "/sim/nominal/signals":
+            if channel.topic == "/signals":
                 times.append(message.log_time)
-                assert signals.FromString(message.data).t == pytest.approx(message.log_time / 1e9, abs=1e-12)
+                tick = signals.FromString(message.data)
+                for sim in (tick.nominal, tick.vertex_01, tick.vertex_02):
+                    assert sim.t == pytest.approx(message.log_time / 1e9, abs=1e-12)
             elif channel.topic == "/sim/nominal/tf":
                 scene_times.append(message.log_time)
                 ts = FrameTransforms.FromString(message.data).transforms[0].timestamp
@@ -129,22 +131,26 @@ def test_timestamps_are_simulation_time_and_mcap_validates(case):
         assert count == summary.statistics.message_count
     assert times == [round(k * tr.control_step * 1e9) for k in range(N + 1)]   # 0 ns is t = 0
     assert 1e9 / np.diff(scene_times).max() >= 60.0     # 3D at >= 60 Hz
-    assert "/sim/vertex_02/signals" in topics and "/sim/nominal/scene" in topics
+    assert "/signals" in topics and "/sim/vertex_02/tf" in topics and "/sim/nominal/scene" in topics
+    assert not [t for t in topics if t.endswith("/signals") and t != "/signals"]   # one message per tick
 
 
 def test_signal_fields_are_named_scalars(case):
     _, r, tr, _, out = case
-    messages = _messages(out, "/sim/nominal/signals")
+    messages = _messages(out, "/signals")
     schema, _, message = messages[5]
-    body = _signals_class(schema.data).FromString(message.data)
+    tick = _signals_class(schema.data).FromString(message.data)
+    assert [f.name for f in tick.DESCRIPTOR.fields] == ["nominal", "vertex_01", "vertex_02"]
+    body = tick.nominal
     names = {f.name for f in body.DESCRIPTOR.fields}
     for name in ("y_c", "y_s", "dy_c", "road", "command_u", "strut_force_u", "tyre_force", "travel",
                  "body_acc", "lift_off", "qpos_0", "rate_limited_u"):
         assert name in names, name
     assert body.y_c == tr.x[0, 5, 1] and body.strut_force_u == tr.strut_force[0, 5, 0]
+    assert tick.vertex_02.y_c == tr.x[2, 5, 1] and tick.vertex_01.strut_force_u == tr.strut_force[1, 5, 0]
     h = probes(r.models[0]).heave_dof
     assert body.body_acc == (tr.qvel[0, 6, h] - tr.qvel[0, 5, h]) / tr.control_step
-    last = _signals_class(schema.data).FromString(messages[-1][2].data)
+    last = _signals_class(schema.data).FromString(messages[-1][2].data).nominal
     assert last.y_c == tr.x[0, -1, 1] and np.isnan(last.strut_force_u)   # last tick: states only
 
 
@@ -225,7 +231,7 @@ def test_cli_run_writes_the_log_and_inspect_lists_it(tmp_path, capsys):
     assert f"wrote {out} (logging " in printed
     assert main(["inspect", str(out)]) == 0
     text = capsys.readouterr().out
-    assert "/sim/nominal/signals" in text and "     51 messages" in text
+    assert "/signals " in text and "     51 messages" in text
     assert "0.05 s" in text.splitlines()[0] and "3 simulation(s)" in text.splitlines()[0]
     assert "attachments:" in text and "tiny.toml" in text and "thesis-quarter.xml" in text
     assert "fault: actuator u derated to 50%" in text
@@ -281,13 +287,16 @@ def test_the_shipped_layout_shows_this_logs_topics(case):
     _, _, _, _, out = case
     log = read_log(out, signals=False)
     fields = set(json.loads(log.metadata["run"]["signal_fields"]))
+    simulations = set(json.loads(log.metadata["run"]["signal_simulations"]))
     layout = json.loads((REPO / "layouts" / "suspension_sim.foxglove.json").read_text())
     panels = layout["configById"]
     for name, cfg in panels.items():
         if name.startswith("Plot!"):
             topics = {p["value"].split(".", 1)[0] for p in cfg["paths"]}
             assert topics <= set(log.topics), name
-            assert any(p["value"].split(".", 1)[1] in fields for p in cfg["paths"]), name   # one line per model
+            paths = [p["value"].split(".", 2)[1:] for p in cfg["paths"]]   # /signals.<simulation>.<field>
+            assert all(sim in simulations for sim, _ in paths), name
+            assert any(f in fields for _, f in paths), name   # one line per model
     assert set(panels["3D!car"]["topics"]) == {"/sim/nominal/scene", "/sim/nominal/tf"} <= set(log.topics)
     tf = FrameTransforms.FromString(_messages(out, "/sim/nominal/tf")[0][2].data)
     assert panels["3D!car"]["followTf"] in {t.child_frame_id for t in tf.transforms}

@@ -12,7 +12,8 @@
 //   @foxglove/schemas/jsonschema <Name>, made strict: no properties beyond the schema's;
 // * foxglove.<Name> (jsonschema/json, format-1 logs): parses and conforms to the strict JSON schema;
 // * any other protobuf schema (suspension_sim.Signals): decodes with the channel's own
-//   FileDescriptorSet into double fields only, every field present (what the Plot panel reads by name).
+//   FileDescriptorSet into double fields only (format 3: a message of them per simulation), every
+//   field present (what the Plot panel reads by name, e.g. /signals.nominal.body_acc).
 import { readFile } from "node:fs/promises";
 import { McapIndexedReader, McapStreamReader } from "@mcap/core";
 import { createRequire } from "node:module";
@@ -88,6 +89,22 @@ function asJson(type, value) {
   return out;
 }
 
+// our own schema (suspension_sim.Signals): double fields, or (format 3) fields of messages of double
+// fields (one per simulation), none repeated; a check that every field of a decoded message is present
+function scalarsOnly(type, topic, errors) {
+  const nested = type.fieldsArray.filter((f) => f.resolvedType instanceof protobuf.Type && !f.repeated);
+  const doubles = type.fieldsArray.filter((f) => f.type === "double" && !f.repeated);
+  const other = type.fieldsArray.filter((f) => !nested.includes(f) && !doubles.includes(f)).map((f) => f.name);
+  if (other.length) errors.push(`${topic}: ${type.fullName} fields neither double nor a message: ${other.slice(0, 5)}`);
+  const inner = nested.map((f) => [f.name, scalarsOnly(f.resolvedType, topic, errors)]);
+  return (v, at) => {
+    const absent = doubles.filter((f) => typeof v?.[f.name] !== "number").map((f) => at + f.name);
+    absent.push(...nested.filter((f) => typeof v?.[f.name] !== "object").map((f) => at + f.name));
+    if (absent.length) throw new Error(`fields absent: ${absent.slice(0, 5)}`);
+    for (const [name, check] of inner) check(v[name], `${at}${name}.`);
+  };
+}
+
 function strict(schema) {
   // a deep copy in which every object with listed properties allows no others
   if (Array.isArray(schema)) return schema.map(strict);
@@ -160,13 +177,10 @@ async function main() {
         c.decode = (data) => asJson(type, type.toObject(type.decode(data), { longs: Number, enums: Number, bytes: String, defaults: true }));
       } else {
         const type = logRoot.lookupType(schema.name);
-        const names = type.fieldsArray.map((f) => f.name);
-        const notDouble = type.fieldsArray.filter((f) => f.type !== "double" || f.repeated).map((f) => f.name);
-        if (notDouble.length) errors.push(`${ch.topic}: ${schema.name} fields not double: ${notDouble.slice(0, 5)}`);
+        const check = scalarsOnly(type, ch.topic, errors);
         c.decode = (data) => {
           const v = type.toObject(type.decode(data));
-          const absent = names.filter((n) => typeof v[n] !== "number");
-          if (absent.length) throw new Error(`fields absent: ${absent.slice(0, 5)}`);
+          check(v, "");
           return v;
         };
         c.validate = () => true;
