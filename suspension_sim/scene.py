@@ -40,7 +40,6 @@ from foxglove_schemas_protobuf.LinePrimitive_pb2 import LinePrimitive
 from foxglove_schemas_protobuf.SceneEntityDeletion_pb2 import SceneEntityDeletion
 from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
 from google.protobuf import descriptor_pb2
-from google.protobuf.timestamp_pb2 import Timestamp
 
 from .model import surge_qpos
 
@@ -75,11 +74,20 @@ def schema(message_class) -> bytes:
 
 # ---------------------------------------------------------------- many frames of one message, by numpy
 
-@functools.lru_cache(maxsize=1 << 16)   # every simulation's frames share their times
 def _timestamp(time_ns: int) -> bytes:
-    """A serialized ``google.protobuf.Timestamp``."""
+    """A serialized ``google.protobuf.Timestamp`` (``seconds`` = 1, ``nanos`` = 2, varints, zeros left
+    out as protobuf does: tests/test_scene.py holds it to protobuf's own; ~20x faster than it)."""
     sec, nsec = divmod(time_ns, 1_000_000_000)
-    return Timestamp(seconds=sec, nanos=nsec).SerializeToString()
+    return (bytes([0x08, *_varint(sec)]) if sec else b"") + (bytes([0x10, *_varint(nsec)]) if nsec else b"")
+
+
+def _varint(value: int) -> list[int]:
+    out = []
+    while True:
+        b, value = value & 0x7F, value >> 7
+        out.append(b | (0x80 if value else 0))
+        if not value:
+            return out
 
 
 @functools.cache
@@ -94,10 +102,13 @@ def _canonical_time(length: int) -> int:
     raise ValueError(f"no timestamp of {length} bytes")
 
 
+@functools.cache
 def _sentinels(n: int) -> np.ndarray:
     """``n`` distinct nonzero doubles with random-looking bytes, in [2, 4): found again in a template."""
     mantissa = np.random.default_rng(2026).integers(1, 1 << 52, n, dtype=np.uint64)
-    return (np.uint64(0x4000000000000000) | mantissa).view(np.float64)
+    out = (np.uint64(0x4000000000000000) | mantissa).view(np.float64)
+    out.flags.writeable = False
+    return out
 
 
 def _find_all(data: bytes, part: bytes) -> list[int]:
@@ -307,7 +318,6 @@ def build(compiled, probes, tr, i: int, sl: str, ticks: np.ndarray, times_ns: li
     A frame depends only on the run up to its tick and on the road (known before the run), so that
     :mod:`.live` can build frames while the run goes on, equal to the log's.
     """
-    m = compiled.model
     bodies, names = body_names(compiled)
     frames = [f"{sl}/{n}" for n in names]
     if lines is None:

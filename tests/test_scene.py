@@ -54,6 +54,13 @@ def test_copies_decode_as_protobufs_own_messages():
     assert scene.copies(make, values[10:17], times[10:17], stamps=2) == got[10:17]
 
 
+def test_timestamps_are_protobufs_own():
+    from google.protobuf.timestamp_pb2 import Timestamp
+    for t in [0, 1, 127, 128, 999_999_999, 10 ** 9, 15 * 10 ** 9 + 16_000_000, 2 ** 40 + 3, 300 * 10 ** 9]:
+        sec, nsec = divmod(t, 10 ** 9)
+        assert scene._timestamp(t) == Timestamp(seconds=sec, nanos=nsec).SerializeToString(), t
+
+
 def test_copies_fall_back_to_protobuf_where_a_template_is_ambiguous():
     tf = FrameTransforms()
     t = tf.transforms.add()
