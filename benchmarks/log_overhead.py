@@ -8,7 +8,9 @@ car's ±50% bump, 17 simulations), in the same process, best of ``--repeat``:
 * ``run``: the run itself (``scenario.run``);
 * ``log``: ``log.write_run`` on its result, as shipped: ``foxglove.*``
   messages built with ``foxglove-schemas-protobuf``, written through
-  ``foxglove-sdk`` (``open_mcap``, raw protobuf channels);
+  ``foxglove-sdk`` (``open_mcap``, raw protobuf channels); what a process
+  asks once (package versions, git revision) is asked again for each
+  repeat, as by ``suspension-sim run``, which writes one log;
 * ``mcap``: the same messages written with the ``mcap`` package's
   ``Writer`` (its public ``add_message``), LZ4 chunks as above;
 * ``sdk-typed``: the SDK's typed path: every ``foxglove.*`` message built as
@@ -20,9 +22,9 @@ car's ±50% bump, 17 simulations), in the same process, best of ``--repeat``:
 
 Every variant writes the whole file (metadata and attachments included).
 Last, the signals alone: ``pack`` (the shipped numpy packing of every
-simulation's ticks) against ``pb class`` (a ``google.protobuf`` message
-class made from the same descriptor, filled and serialized per tick); both
-give the same bytes.
+tick's message, each simulation's signals in it) against ``pb class`` (a
+``google.protobuf`` message class made from the same descriptor, filled and
+serialized per tick); both give the same bytes.
 """
 from __future__ import annotations
 
@@ -42,8 +44,8 @@ from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
 from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 from mcap.writer import CompressionType, Writer
 
-from suspension_sim import metrics
-from suspension_sim.log import pack_signals, record, unpack_signals, write_run
+from suspension_sim import log, metrics
+from suspension_sim.log import SIGNALS_TOPIC, pack_run_signals, record, unpack_run_signals, write_run
 from suspension_sim.model import probes
 from suspension_sim.scenario import load_scenario, run
 
@@ -134,26 +136,24 @@ def write_with_sdk_typed(path: Path, rec, ticks: list) -> None:
 
 def signals_alternatives(rec) -> tuple[float, float]:
     """Seconds to encode every signals message: numpy packing, and a protobuf class per tick."""
-    names = json.loads(dict(rec.metadata)["run"]["signal_fields"])
-    sig = [i for i, t in enumerate(rec.topics) if t.topic.endswith("/signals")]
-    rows = {i: [] for i in sig}
-    for _, batch in rec.batches():
-        for i, _, data in batch:
-            if i in rows:
-                rows[i].append(data)
-    arrays = [unpack_signals(rows[i], len(names)) for i in sig]
+    run = dict(rec.metadata)["run"]
+    names, sims = json.loads(run["signal_fields"]), json.loads(run["signal_simulations"])
+    (sig,) = [i for i, t in enumerate(rec.topics) if t.topic == SIGNALS_TOPIC]
+    rows = [data for _, batch in rec.batches() for i, _, data in batch if i == sig]
+    a = unpack_run_signals(rows, len(sims), len(names))
     start = time.perf_counter()
-    packed = [pack_signals(a) for a in arrays]
+    packed = pack_run_signals(a)
     pack = time.perf_counter() - start
-    fds = descriptor_pb2.FileDescriptorSet.FromString(rec.topics[sig[0]].schema)
+    fds = descriptor_pb2.FileDescriptorSet.FromString(rec.topics[sig].schema)
     pool = descriptor_pool.DescriptorPool()
     pool.Add(fds.file[0])
     cls = message_factory.GetMessageClass(pool.FindMessageTypeByName("suspension_sim.Signals"))
     start = time.perf_counter()
-    classed = [[cls(**dict(zip(names, row))).SerializeToString() for row in a.tolist()] for a in arrays]
+    ticks = a.transpose(1, 0, 2).tolist()
+    classed = [cls(**{s: dict(zip(names, row)) for s, row in zip(sims, tick)}).SerializeToString() for tick in ticks]
     pb = time.perf_counter() - start
     # equal where every value is nonzero: proto3 omits zeros, the packing writes every field
-    assert all(x == y for p, c in zip(packed, classed) for x, y in zip(p, c) if len(x) == len(y))
+    assert all(x == y for x, y in zip(packed, classed) if len(x) == len(y))
     return pack, pb
 
 
@@ -174,6 +174,8 @@ def main() -> None:
                 r, tr = run(s)
                 runs.append(time.perf_counter() - start)
                 table = metrics.compute(tr, [probes(m) for m in r.models])
+                log._installed_versions.cache_clear()   # as in a fresh process
+                log.git_revision.cache_clear()
                 start = time.perf_counter()
                 write_run(out, s, r, tr, table)
                 logs.append(time.perf_counter() - start)

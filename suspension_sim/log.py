@@ -160,11 +160,10 @@ def _size(n: int) -> int:
     return sum(c * (t.shape[1] + 8) for _, c, _, t in _blocks(n))
 
 
-def _pack_rows(a: np.ndarray, rec: np.ndarray | None = None) -> np.ndarray:
-    """Rows of ``a`` (ticks x fields) as ``(ticks, bytes)`` uint8 (into ``rec`` if given): each row a
-    message of double fields."""
+def _pack_rows(a: np.ndarray) -> np.ndarray:
+    """Rows of ``a`` (ticks x fields) as ``(ticks, bytes)`` uint8: each row a message of double fields."""
     rows, n = a.shape
-    rec = np.empty((rows, _size(n)), np.uint8) if rec is None else rec
+    rec = np.empty((rows, _size(n)), np.uint8)
     for lo, count, at, tags in _blocks(n):
         block = _view(rec, at, count, tags.shape[1])
         block["k"] = tags
@@ -220,7 +219,7 @@ def pack_run_signals(a: np.ndarray) -> list[bytes]:
     rec = np.empty((rows, total), np.uint8)
     for i, (head, at) in enumerate(layout):
         rec[:, at - len(head):at] = head
-        _pack_rows(a[i], rec[:, at:at + size])
+        rec[:, at:at + size] = _pack_rows(a[i])   # packed contiguous, then copied: faster than in place
     return _split(rec)
 
 
