@@ -17,7 +17,7 @@ The layout of a log (format version ``FORMAT_VERSION`` = 3; every message protob
   their bytes.)
 * ``/sim/<slug>/tf`` (``foxglove.FrameTransforms``) and ``/sim/<slug>/scene``
   (``foxglove.SceneUpdate``): the 3D view (:mod:`.scene`: bodies, strut
-  force arrows, the road line, airborne wheels), at >= 60 Hz.
+  force arrows, the road line, airborne wheels), at >= 30 Hz (60 Hz in format 2).
 * ``/sim/<slug>/events`` (``foxglove.Log``): faults, saturation and
   lift-off onsets, divergence or interruption.
 * Metadata ``suspension_sim`` (format version, package versions, git

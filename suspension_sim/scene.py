@@ -3,7 +3,7 @@
 Every message is built with Foxglove's official protobuf classes
 (``foxglove-schemas-protobuf``) and carries their schema (:func:`schema`).
 
-Per simulation ``<slug>``, every ``stride`` control ticks (>= 60 Hz):
+Per simulation ``<slug>``, every ``stride`` control ticks (>= 30 Hz, :data:`SCENE_RATE`):
 
 * ``/sim/<slug>/tf``: one ``FrameTransform`` per body of the model (frame
   ``<slug>/<body>``, parent ``world``), and ``<slug>/road``, the road's frame,
@@ -26,6 +26,14 @@ timestamps) differ from frame to frame only in doubles and a timestamp:
 :func:`copies` serializes one template per timestamp length with protobuf
 and writes every frame's numbers into copies of it with numpy, instead of
 setting some 60 fields per frame through protobuf's Python API.
+
+The rate, >= 30 Hz (not 60 since format 3): Foxglove's 3D panel places a
+frame-locked entity by its frame's transform at the time shown, interpolated
+between the two transforms around it (``CoordinateFrame.Interpolate`` in its
+3D renderer: linear in position, spherical in rotation), so the bodies move
+smoothly between frames; the arrows' lengths and colours and the wheels'
+colour change at that rate.  Half the frames halve the 3D view's share of
+the log's cost (``benchmarks/log_overhead.py``); the signals keep every tick.
 """
 from __future__ import annotations
 
@@ -43,7 +51,7 @@ from google.protobuf import descriptor_pb2
 
 from .model import surge_qpos
 
-SCENE_RATE = 60.0          # Hz, minimum rate of the 3D topics
+SCENE_RATE = 30.0          # Hz, minimum rate of the 3D topics (Foxglove interpolates the transforms between)
 BEHIND, AHEAD = 2.0, 4.0   # m of road drawn behind and ahead of each wheel
 DISPLAY_SPEED = 5.0        # m/s, the road's speed in the view where the road has none
 ARROW_LENGTH = 0.3         # m, the arrow of a strut at its force limit (or at twice its static load)
@@ -521,9 +529,9 @@ def poses(compiled, tr, i: int, ticks: np.ndarray, data: mujoco.MjData | None = 
     out = np.zeros((len(ticks), len(bodies), 7))
     qpos = tr.qpos[i][ticks]   # a copy
     qpos[:, list(surge_qpos(compiled))] = 0.0   # a rolling car: the view rides with it, the road moving under it
-    xpos, xquat, kinematics = d.xpos, d.xquat, mujoco.mj_kinematics
+    xpos, xquat, kinematics, q = d.xpos, d.xquat, mujoco.mj_kinematics, d.qpos
     for j in range(len(ticks)):
-        d.qpos[:] = qpos[j]
+        q[:] = qpos[j]
         kinematics(m, d)
         out[j, :, :3] = xpos[1:]
         out[j, :, 3:] = xquat[1:]

@@ -130,7 +130,7 @@ def test_timestamps_are_simulation_time_and_mcap_validates(case):
                 assert ts.seconds * 10 ** 9 + ts.nanos == message.log_time
         assert count == summary.statistics.message_count
     assert times == [round(k * tr.control_step * 1e9) for k in range(N + 1)]   # 0 ns is t = 0
-    assert 1e9 / np.diff(scene_times).max() >= 60.0     # 3D at >= 60 Hz
+    assert 1e9 / np.diff(scene_times).max() >= 30.0     # 3D at >= 30 Hz (Foxglove interpolates tf)
     assert "/signals" in topics and "/sim/vertex_02/tf" in topics and "/sim/nominal/scene" in topics
     assert not [t for t in topics if t.endswith("/signals") and t != "/signals"]   # one message per tick
 
