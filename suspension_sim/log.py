@@ -502,10 +502,13 @@ class Recording:
     attachments: list[tuple[str, str, bytes]]   # name, media type, data
     ticks_ns: list[int]
     span: tuple[int, int]
-    signals: list[tuple[int, list[bytes]]] = field(default_factory=list)   # (topic, a message per tick from lo)
-    frames: list[tuple[int, list[bytes], list[bytes]]] = field(default_factory=list)   # (tf topic; scene: + 1,
-    stride: int = 1                                                        # tf and scene per frame from lo)
-    events: dict[int, list[tuple[int, int, bytes]]] = field(default_factory=dict)   # tick: [(topic, time, data)]
+    # (topic, a message per tick from lo)
+    signals: list[tuple[int, list[bytes]]] = field(default_factory=list)
+    # (tf topic, tf per frame, scene per frame) per simulation, its scene topic the next; a frame every stride ticks
+    frames: list[tuple[int, list[bytes], list[bytes]]] = field(default_factory=list)
+    stride: int = 1
+    # tick: [(topic, log time, data)]
+    events: dict[int, list[tuple[int, int, bytes]]] = field(default_factory=dict)
 
     def _first_frame(self) -> int:
         return -(-self.span[0] // self.stride)
