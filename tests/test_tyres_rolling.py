@@ -310,15 +310,26 @@ def test_the_compiled_engine_refuses_the_rolling_ring_in_one_line():
         build_run(s, scenario_points(s)[:1]).simulate(engine="compiled")
 
 
-def test_a_campaign_runs_on_the_rolling_ring(tmp_path):
-    """A campaign whose [physics] rolls the car: nominal and two vertices, each row on the ring tier, ok."""
+def test_a_campaign_sweeps_the_rolling_ring(tmp_path):
+    """A campaign sweeping ``rolling = [false, true]`` on the ring over a 2 cm x 10 cm cleat: nominal and two
+    vertices each, every row ok with its ``rolling`` column, the summary's tiers split in two, and the
+    switch reached the runs (each point's rolling run differs from its stationary one; the RMS body
+    acceleration by 0.2% at most, measured)."""
+    import json
     from campaign_files import quarter_campaign, read
     controller = str(REPO / "controllers" / "thesis_quarter_h2gc_20.json")
-    text = quarter_campaign([controller], 0.2, "uncertainty = {M_s = 0.2}").replace(
-        "[road]", "[physics]\ntyre = \"ring\"\nrolling = true\nspeed = 10.0\n[road]")
+    text = quarter_campaign([controller], 0.3, "uncertainty = {M_s = 0.2}").replace(
+        '[road]\nkind = "step"\namplitude = 0.02\n', '[physics]\ntyre = "ring"\nrolling = [false, true]\n'
+        '[road]\nkind = "cleat"\nheight = 0.02\nlength = 0.1\nspeed = 10.0\nstart = 0.5\n')
+    assert 'kind = "cleat"' in text
     path = tmp_path / "rolling_campaign.toml"
     path.write_text(text)
     assert main(["campaign", str(path), "-o", str(tmp_path / "out"), "-q", "--no-plots", "--workers", "1"]) == 0
     rows = read(tmp_path / "out" / "results.csv")
-    assert len(rows) == 3 and all(r["tyre"] == "ring" and r["status"] == "ok" for r in rows)
-    assert all(np.isfinite(float(r["peak_body_acceleration"])) for r in rows)
+    assert len(rows) == 6 and all(r["tyre"] == "ring" and r["status"] == "ok" for r in rows)
+    assert sorted(r["rolling"] for r in rows) == ["False"] * 3 + ["True"] * 3
+    cost = {(r["point"], r["rolling"]): float(r["rms_body_acceleration"]) for r in rows}
+    for point in {r["point"] for r in rows}:   # the switch reached the runs: the same point, another run
+        assert np.isfinite(cost[point, "True"]) and cost[point, "True"] != cost[point, "False"]
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert set(summary["thesis_quarter_h2gc_20"]["by_tyre"]) == {"ring", "ring rolling"}

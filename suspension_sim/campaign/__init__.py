@@ -40,6 +40,7 @@ A campaign file (TOML, every key checked; paths relative to the file)::
     unilateral_tyre = [true, false]
     travel_limits = [true]
     tyre = ["point", "ring"]  # the tyre tier (suspension_sim.tyres)
+    rolling = [false, true]   # ring: the car rolls over still roads (a "rolling" results column)
 
 Every value is checked as the file is read: counts are integers with upper bounds (``interior`` and
 every sweep's length at most 1e6, ``worst_logs`` at most :data:`~.parse.MAX_WORST_LOGS`, the whole

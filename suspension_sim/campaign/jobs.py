@@ -29,7 +29,8 @@ from .parse import PHYSICS_SWEPT, Campaign, ControllerEntry, FaultCase, Point, V
 
 METRIC_FIELDS = tuple(f for f in Metrics.__dataclass_fields__ if f not in ("label", "ok", "status"))
 COLUMNS = ("job", "batch", "controller", "point", "point_kind", "distance", "road", "fault_actuator",
-           "fault_efficiency", "fault_time", "unilateral_tyre", "travel_limits", "tyre", "stable", "status",
+           "fault_efficiency", "fault_time", "unilateral_tyre", "travel_limits", "tyre", "rolling",
+           "stable", "status",
            *METRIC_FIELDS, "iso_wk_rms", "bound", "guaranteed", "measured_cost", "cost_energy", "bound_held")
 
 

@@ -27,7 +27,7 @@ from ..uncertainty import polytope
 REPO_CONTROLLERS = resources.folder("controllers")
 PHYSICS_SWITCHES = ("unilateral_tyre", "travel_limits")
 # what a campaign may sweep under [physics], with its value where the base scenario gives none
-PHYSICS_SWEPT = {"unilateral_tyre": True, "travel_limits": True, "tyre": "point"}
+PHYSICS_SWEPT = {"unilateral_tyre": True, "travel_limits": True, "tyre": "point", "rolling": False}
 WORST_METRICS = ("peak_body_acceleration", "rms_body_acceleration", "iso_wk_rms", "peak_travel",
                  "peak_tyre_deflection", "dynamic_load_ratio", "lift_off_time", "peak_actuator_force",
                  "rms_actuator_force", "saturation_time", "measured_cost", "cost_energy")

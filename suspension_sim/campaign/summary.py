@@ -47,7 +47,7 @@ def case_name(r: dict) -> str:
     parts += [f"road {k[5:]} = {r[k]}" for k in r if k.startswith("road_") and r[k] not in ("", None)]
     parts += [f"{k} off" for k in ("unilateral_tyre", "travel_limits") if r.get(k) is False]
     if r.get("tyre") not in (None, "", "point"):
-        parts.append(f"{r['tyre']} tyre")
+        parts.append(f"{r['tyre']} tyre{', rolling' if r.get('rolling') is True else ''}")
     return ", ".join(parts)
 
 
@@ -102,7 +102,7 @@ def summarize(rows: list[dict], c: Campaign) -> dict:
 def by_tyre(rs: list[dict]) -> dict:
     """Per tyre tier (where a campaign sweeps it): bound held, the largest cost over the bound and where, and
     the cost against the point tyre's on the same point and road (the other tiers' enveloping)."""
-    tier = lambda r: r.get("tyre") or "point"
+    tier = lambda r: (r.get("tyre") or "point") + (" rolling" if r.get("rolling") is True else "")
     case = lambda r: (r["point"], r.get("fault_actuator"), r.get("fault_efficiency"),
                       *(r[k] for k in sorted(r) if k.startswith("road_")))
     point_cost = {case(r): number(r["measured_cost"]) for r in rs if tier(r) == "point"}
