@@ -259,6 +259,7 @@ class RoadDrive:
                                          f"touches {span[wide[0], 1] - span[wide[0], 0] + 1}", key="physics.road_window")
             first = span[:, 0] - (width - (span[:, 1] - span[:, 0] + 1)) // 2    # the window centred on the span
             self.spans[dt, nsub] = np.clip(first, 0, len(self.columns) - width)
+            self.spans["deepest"] = self.deepest
         j0 = int(self.spans[dt, nsub][k])
         if self.spans.get("laid") != j0:     # the road moves a cell every few control steps
             rows = int(m.hfield_nrow[self.fields[0]])
@@ -306,18 +307,22 @@ class RoadDrive:
         """``(n, nsub, 3 nmocap)``: every mocap body's position at the middle of each physics step of control
         step ``k`` (:meth:`place`'s, bit for bit), for ``mujoco.batch.Batch.rollout``."""
         rows = slice(None) if ids is None else ids
-        out = np.repeat(mocap_pos[rows][:, None], nsub, axis=1)
         base = self.base[rows]
         fraction = (np.arange(nsub) + 0.5) / nsub
         if self.ramp:    # the bench's plate, at its height ramp's
+            out = np.repeat(mocap_pos[rows][:, None], nsub, axis=1)
             w = self.heights[k] + fraction[:, None] * (self.heights[k + 1] - self.heights[k])
             out[:, :, self.mocap, 2] = base[:, None, :, 2] + w[None]
-        else:            # the thesis cars' strips, under the wheels
-            s = self.start + self.speed * (k + fraction) * dt
-            out[:, :, self.mocap, 0] = base[:, None, :, 0] - s[None, :, None]
-            if shift is not None:
-                out[:, :, self.mocap, 0] += shift
+            return out.reshape(len(out), nsub, -1)
+        # the thesis cars' strips, under the wheels: only x moves (a buffer per batch, the rest kept)
+        key = ("track", nsub, None if ids is None else tuple(ids))
+        if key not in self.spans:
+            out = np.repeat(mocap_pos[rows][:, None], nsub, axis=1)
             out[:, :, self.mocap, 2] = (base[:, :, 2] + self.floor)[:, None, :]
+            self.spans[key] = out, base[:, None, :, 0]
+        out, x0 = self.spans[key]
+        s = self.start + self.speed * (k + fraction) * dt
+        out[:, :, self.mocap, 0] = x0 - s[None, :, None] if shift is None else x0 - s[None, :, None] + shift
         return out.reshape(len(out), nsub, -1)
 
     def read(self, sensordata: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
@@ -332,9 +337,9 @@ class RoadDrive:
         if self.tier == "ring" and not self.ramp:
             if self.windowed:   # the ring's bottom, over the equilibrium's (a flat road): how deep it is
                 sunk = self.spans["rest"][k] - (sensordata[:, self.length] + sensordata[:, self.tread])
-                if (sunk > self.deepest).any():
+                if (sunk > self.spans["deepest"]).any():
                     raise SuspensionSimError(f"a ring sank {sunk.max() * 1e3:.3g} mm into the road at control step "
-                                             f"{k}, deeper than its road window allows for ({self.deepest * 1e3:.3g}"
+                                             f"{k}, deeper than its road window allows for ({self.spans['deepest'] * 1e3:.3g}"
                                              f" mm): its contact is unstable at this physics step (implicitfast "
                                              f"needs <= 0.1 ms on rough roads) or the road is too violent for it",
                                              key="physics.road_window")
