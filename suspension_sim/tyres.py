@@ -20,7 +20,11 @@ moves and whose contact forces it reads (the ``tyre_force_<c>`` and
     out at ``x = s0 + v t``, so the wheel centre passes over exactly the
     point tier's heights; each physics step the strip is put where the
     wheel is at the middle of the step (all of a control step's positions
-    in one ``mujoco.batch.Batch.rollout`` call, which sets them in C).
+    in one ``mujoco.batch.Batch.rollout`` call, which sets them in C).  A
+    run's strips hold only a window of the road (``road_window``: the cells
+    a ring can touch in a control step, :func:`ring_windows`), re-laid every
+    control step (:meth:`RoadDrive.relay`): MuJoCo collides a ring with every
+    cell under it, and those collisions were most of the tier's cost.
 ``ring`` with ``rolling`` (:attr:`~suspension_sim.model.PhysicsOptions.rolling`)
     The same strips stay still in the world, each placed once so that its
     wheel starts over road position ``s0``; the car rolls forward at ``v``
