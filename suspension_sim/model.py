@@ -123,9 +123,10 @@ class PhysicsOptions:
         tyre, and the reference); ``"contact"``, one MuJoCo contact between a
         sphere on the wheel and a road surface on a mocap body, with the
         tyre's stiffness and damping (``<model>_contact.xml``; see each
-        model's README); ``"ring"`` (the thesis cars), a light rigid ring
-        on each tyre spring, touching a heightfield road that moves under the
-        car (``<model>_ring.xml``).  Contact tyres are unilateral by construction.
+        model's README); ``"ring"``, a light rigid ring on each tyre spring,
+        touching a heightfield road that moves under the car (the bench: its
+        road plate; ``<model>_ring.xml``).  Contact tyres are unilateral by
+        construction.
     road_grid : float
         Ring tier: the heightfield's spacing along the road (m).
     road_length : float
