@@ -140,7 +140,8 @@ def _tag(number: int) -> list[int]:
     return _varint(number << 3 | 1)
 
 
-def _blocks(n: int) -> list[tuple[int, int, int, np.ndarray]]:
+@functools.cache   # a pure function of n, asked per pack (the live view packs every 50 ms)
+def _blocks(n: int) -> tuple[tuple[int, int, int, np.ndarray], ...]:
     """The wire layout of ``n`` double fields, in blocks of equal tag length:
     ``(first field index, count, byte offset, tags (count, tag length))``.
     Fields 1-15 have 1-byte tags, 16-2047 2-byte tags."""
@@ -151,9 +152,10 @@ def _blocks(n: int) -> list[tuple[int, int, int, np.ndarray]]:
         if hi <= lo:
             continue
         tags = np.array([_tag(i + 1) for i in range(lo, hi)], np.uint8)
+        tags.flags.writeable = False
         out.append((lo, hi - lo, at, tags))
         at += (hi - lo) * (tags.shape[1] + 8)
-    return out
+    return tuple(out)
 
 
 def _size(n: int) -> int:
@@ -556,7 +558,7 @@ def record(scenario, run, trajectories: Trajectories, metrics=None, ticks: tuple
     attachments (the live view, on the run so far; ``k1`` at most its last tick).  A tick's messages
     depend only on the run up to the next tick and on what is known before the run (scenario, road),
     so they equal the finished log's.  ``reuse``: a dict kept between such calls on one run, for the
-    parts that do not change (the road line).
+    parts that do not change (the road line, the 3D view's geometry and templates, the schemas).
     """
     from .model import probes as model_probes
     tr = trajectories
@@ -583,7 +585,12 @@ def record(scenario, run, trajectories: Trajectories, metrics=None, ticks: tuple
     profile = run.heights if run.heights.shape[0] >= N + 1 else None   # the road, known before the run
     known_lines: list[tuple[np.ndarray, np.ndarray, list]] = []   # (road base, road, line): one per road
 
-    topics = [Topic(SIGNALS_TOPIC, SIGNALS_MESSAGE, signals_schema(fields, sim_fields))]
+    signals = None if reuse is None else reuse.get("signals schema")
+    if signals is None:
+        signals = signals_schema(fields, sim_fields)
+        if reuse is not None:
+            reuse["signals schema"] = signals
+    topics = [Topic(SIGNALS_TOPIC, SIGNALS_MESSAGE, signals)]
     rec = Recording(topics, [], [], ticks_ns, (lo, hi), stride=stride)
     rec.signals.append((0, pack_run_signals(_signal_values(tr, probes[0], lo, hi, len(fields)))))
     for i, sl in enumerate(slugs):
@@ -593,9 +600,12 @@ def record(scenario, run, trajectories: Trajectories, metrics=None, ticks: tuple
         if lines is None:
             lines = next((ln for base, h, ln in known_lines
                           if np.array_equal(base, c.road_base) and np.array_equal(h, road)), None)
-        data = None if reuse is None else reuse.setdefault(("data", i), scene3d.mujoco.MjData(c.model))
+        data = None if reuse is None else reuse.get(("data", i))
+        if reuse is not None and data is None:   # one MjData per simulation for every call
+            data = reuse[("data", i)] = scene3d.mujoco.MjData(c.model)
         view = scene3d.build(c, probes[i], tr, i, sl, frame_ticks, frame_times,
-                             scene3d.poses(c, tr, i, frame_ticks, data), road, speed, lines=lines)
+                             scene3d.poses(c, tr, i, frame_ticks, data), road, speed, lines=lines,
+                             cache=None if reuse is None else reuse.setdefault(("scene", i), {}))
         if lines is None:
             known_lines.append((c.road_base, road, view.lines))
         if reuse is not None:

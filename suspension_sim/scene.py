@@ -63,6 +63,7 @@ _UP = (0.0, -np.sqrt(0.5), 0.0, np.sqrt(0.5))    # x, y, z, w: the arrow's +x tu
 _DOWN = (0.0, np.sqrt(0.5), 0.0, np.sqrt(0.5))   # +x turned to -z
 
 
+@functools.cache   # a class's descriptors do not change
 def schema(message_class) -> bytes:
     """The serialized ``FileDescriptorSet`` of a protobuf message class, with its dependencies."""
     fds = descriptor_pb2.FileDescriptorSet()
@@ -128,7 +129,7 @@ def _find_all(data: bytes, part: bytes) -> list[int]:
 
 
 def copies(make: Callable[[list[float], int], bytes], values: np.ndarray, times_ns: list[int],
-           stamps: int, stamp_key: int = 0x0A) -> list[bytes]:
+           stamps: int, stamp_key: int = 0x0A, templates: dict | None = None) -> list[bytes]:
     """``make(values[j], times_ns[j])`` for every row ``j``, where ``make`` serializes a protobuf message
     whose doubles are its first argument and which holds its time as ``stamps`` Timestamp fields of
     key byte ``stamp_key`` (field 1, length-delimited).
@@ -138,6 +139,8 @@ def copies(make: Callable[[list[float], int], bytes], values: np.ndarray, times_
     doubles and timestamp written at the places where the sentinels and the time were found.  A double
     that is 0 is thus written explicitly (proto3 would omit it): the message decodes the same.  Where
     the template's places are ambiguous, the frames of that length are ``make``'s own output.
+    ``templates``: a dict kept between calls with the same ``make`` (the live view's chunks), holding
+    the templates and their places.
     """
     rows, n = values.shape
     out: list[bytes] = [b""] * rows
@@ -151,8 +154,14 @@ def copies(make: Callable[[list[float], int], bytes], values: np.ndarray, times_
     raw = np.ascontiguousarray(values, dtype="<f8").view(np.uint8).reshape(rows, n * 8)
     for length, js in groups.items():
         t0 = _canonical_time(length) if stamps else 0
-        template = make(sentinel.tolist(), t0)
-        places = _places(template, sentinel, _timestamp(t0) if stamps and length else b"", stamps, stamp_key)
+        known = None if templates is None else templates.get(length)
+        if known is None:
+            template = make(sentinel.tolist(), t0)
+            places = _places(template, sentinel, _timestamp(t0) if stamps and length else b"", stamps, stamp_key)
+            if templates is not None:
+                templates[length] = template, places
+        else:
+            template, places = known
         if places is None:
             for j in js:
                 out[j] = make(values[j].tolist(), times_ns[j])
@@ -318,10 +327,12 @@ def road_speed(road) -> float:
 
 
 def build(compiled, probes, tr, i: int, sl: str, ticks: np.ndarray, times_ns: list[int], poses: np.ndarray,
-          road: np.ndarray, speed: float, lines: list | None = None) -> Scene:
+          road: np.ndarray, speed: float, lines: list | None = None, cache: dict | None = None) -> Scene:
     """The :class:`Scene` of simulation ``i`` (slug ``sl``) at ``ticks`` (log times ``times_ns``):
     ``poses`` from :func:`poses`, ``road`` ``(samples + 1, corners)`` the road profile under each
-    wheel at each tick of the whole run; ``lines``: :func:`road_lines` of this road, if known.
+    wheel at each tick of the whole run; ``lines``: :func:`road_lines` of this road, if known;
+    ``cache``: a dict kept between calls on one simulation (the live view's chunks) for what does not
+    change (geometry, road entities, templates).
 
     A frame depends only on the run up to its tick and on the road (known before the run), so that
     :mod:`.live` can build frames while the run goes on, equal to the log's.
@@ -332,7 +343,8 @@ def build(compiled, probes, tr, i: int, sl: str, ticks: np.ndarray, times_ns: li
         lines = road_lines(compiled, road, tr.control_step, speed)
     shift = speed * ticks * tr.control_step
     values = np.hstack([poses.reshape(len(ticks), len(bodies) * 7), -shift[:, None]])
-    tf = _transforms(frames, f"{sl}/road", values, times_ns)
+    cache = {} if cache is None else cache
+    tf = _transforms(frames, f"{sl}/road", values, times_ns, cache.setdefault("tf", {}))
     deletion = SceneUpdate()
     deletion.deletions.add().type = SceneEntityDeletion.Type.ALL
     stamp = deletion.deletions[0].timestamp
@@ -341,19 +353,25 @@ def build(compiled, probes, tr, i: int, sl: str, ticks: np.ndarray, times_ns: li
         stamp.seconds, stamp.nanos = divmod(time_ns, 1_000_000_000)
         return deletion.SerializeToString()
 
-    deletions = copies(make_deletion, np.zeros((len(ticks), 0)), times_ns, stamps=1)
+    deletions = copies(make_deletion, np.zeros((len(ticks), 0)), times_ns, stamps=1,
+                       templates=cache.setdefault("deletion", {}))
     N = tr.command.shape[1]
     k_in = np.minimum(ticks, max(N - 1, 0))   # the last tick has no inputs: show the one before
     airborne = (tr.tyre_force[i][k_in] <= 0) if N else np.zeros((len(ticks), len(probes.tyre_actuator)), bool)
-    bodies_part = _bodies(compiled, probes, bodies, frames, airborne)
+    if "bodies" not in cache:
+        cache["bodies"] = _geometries(compiled, probes, bodies, frames)
+    bodies_part = _bodies(*cache["bodies"], airborne)
     force = np.nan_to_num(tr.strut_force[i][k_in] if N else np.zeros((len(ticks), len(probes.strut_actuator))))
-    arrows = _arrows(compiled, probes, sl, bodies, names, force)
-    road_part = _road_windows(road_entities(lines, sl), shift)
+    arrows = _arrows(compiled, probes, sl, bodies, names, force, cache.setdefault("arrows", {}))
+    if "road" not in cache:
+        cache["road"] = road_entities(lines, sl)
+    road_part = _road_windows(cache["road"], shift)
     scene = [b"".join(parts) for parts in zip(deletions, bodies_part, arrows, road_part)]
     return Scene(tf=tf, scene=scene, lines=lines)
 
 
-def _transforms(frames: list[str], road_frame: str, values: np.ndarray, times_ns: list[int]) -> list[bytes]:
+def _transforms(frames: list[str], road_frame: str, values: np.ndarray, times_ns: list[int],
+                templates: dict) -> list[bytes]:
     """``FrameTransforms`` per row of ``values`` (each body's x, y, z, qw, qx, qy, qz, then the road
     frame's x): every body's frame, then the road's, children of ``world``."""
     tf = FrameTransforms()
@@ -376,11 +394,12 @@ def _transforms(frames: list[str], road_frame: str, values: np.ndarray, times_ns
         road_translation.x = v[7 * nb]
         return tf.SerializeToString()
 
-    return copies(make, values, times_ns, stamps=len(stamps))
+    return copies(make, values, times_ns, stamps=len(stamps), templates=templates)
 
 
-def _bodies(compiled, probes, bodies: list[int], frames: list[str], airborne: np.ndarray) -> list[bytes]:
-    """Per frame, the bodies' geometry: a wheel orange where ``airborne`` (frames x corners) says so."""
+def _geometries(compiled, probes, bodies: list[int], frames: list[str]) -> tuple[bytes, list]:
+    """The bodies' geometry: the serialized ``SceneUpdate`` of those that never change colour, and per
+    wheel ``(on the road, airborne, corner)``."""
     m = compiled.model
     tyre_bodies = {b: c for c, b in enumerate(_tyre_bodies(m, probes)) if b >= 0}
     static = SceneUpdate()
@@ -393,7 +412,12 @@ def _bodies(compiled, probes, bodies: list[int], frames: list[str], airborne: np
                 wheels.append((ground.SerializeToString(), air.SerializeToString(), tyre_bodies[b]))
         else:
             _geometry(static, m, b, f)
-    static_part = static.SerializeToString()
+    return static.SerializeToString(), wheels
+
+
+def _bodies(static_part: bytes, wheels: list, airborne: np.ndarray) -> list[bytes]:
+    """Per frame, the bodies' geometry (:func:`_geometries`): a wheel orange where ``airborne`` (frames x
+    corners) says so."""
     out, seen = [], {}
     for row in airborne.tolist():
         key = tuple(row)
@@ -404,7 +428,8 @@ def _bodies(compiled, probes, bodies: list[int], frames: list[str], airborne: np
     return out
 
 
-def _arrows(compiled, probes, sl: str, bodies: list[int], names: list[str], force: np.ndarray) -> list[bytes]:
+def _arrows(compiled, probes, sl: str, bodies: list[int], names: list[str], force: np.ndarray,
+            templates: dict) -> list[bytes]:
     """Per frame, an arrow per strut: length by ``force`` (frames x struts), up for a positive force,
     coloured by :func:`_force_colors`."""
     m = compiled.model
@@ -435,7 +460,7 @@ def _arrows(compiled, probes, sl: str, bodies: list[int], names: list[str], forc
             prim.shaft_length, o.x, o.y, o.z, o.w, c.r, c.g, c.b, c.a = v[9 * a:9 * a + 9]
         return arrows.SerializeToString()
 
-    return copies(make, values.reshape(rows, 9 * len(prims)), [0] * rows, stamps=0)
+    return copies(make, values.reshape(rows, 9 * len(prims)), [0] * rows, stamps=0, templates=templates)
 
 
 def _strut_sides(probes) -> list[float]:
