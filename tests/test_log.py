@@ -23,7 +23,7 @@ from scenario_files import lift_off
 from suspension_sim import metrics, resources, scene
 from suspension_sim.cli import main
 from suspension_sim.errors import SuspensionSimError
-from suspension_sim.log import FORMAT_VERSION, LogWriter, read_log, slug, write_run
+from suspension_sim.log import FORMAT_VERSION, LogWriter, read_log, simulation_fields, slug, write_run
 from suspension_sim.model import probes
 from suspension_sim.runner import Status
 from suspension_sim.scenario import build_run, load_scenario, run
@@ -243,6 +243,8 @@ def test_slugs():
     assert slug("nominal") == "nominal"
     assert slug("vertex 3 (M_s=2.45, K_p=1e+05)") == "vertex_03"
     assert slug("sim 0") == "sim_0"
+    # the signals message's field per simulation: a protobuf name, unique
+    assert simulation_fields(["nominal", "vertex_01", "0_5", "sim_0_5"]) == ["nominal", "vertex_01", "sim_0_5", "sim_0_5_1"]
 
 
 def _one_line_error(args, capsys, *needles):
