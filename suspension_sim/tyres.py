@@ -45,8 +45,9 @@ from dataclasses import dataclass, field, replace
 import mujoco
 import numpy as np
 
+from . import budget
 from .errors import SuspensionSimError
-from .model import (LAYOUTS, CompiledModel, PhysicsOptions, _n, model_file, road_columns, road_length_columns,
+from .model import (LAYOUTS, CompiledModel, PhysicsOptions, _n, model_file, road_length_columns,
                     set_road_profile, wheel_masses)
 
 # MuJoCo computes sensors at the start of a step (RK4's later stages skip them), but a point tyre's
@@ -83,6 +84,7 @@ def run_physics(physics: PhysicsOptions, road, duration: float, model: str | Non
         return physics
     speed = road_speed(road, physics)
     length = speed * duration + 2 * RING_LEAD
+    check_road_size(length, physics.road_grid, len(LAYOUTS[model].corners) if model else 4, speed, duration)
     physics = replace(physics, road_length=physics.road_grid * np.ceil(length / physics.road_grid),
                       speed=speed if physics.rolling else physics.speed)
     if control_step is None or model is None or physics.rolling:   # a rolling car needs the whole road
@@ -92,6 +94,23 @@ def run_physics(physics: PhysicsOptions, road, duration: float, model: str | Non
                            round(control_step / physics.timestep), np.arange(int(round(duration / control_step))))
     width = int(np.max(span[:, 1] - span[:, 0])) + 1 if len(span) else len(columns)
     return replace(physics, road_window=physics.road_grid * (width - 1))
+
+
+#: MuJoCo's heightfield sizes are C ints
+HFIELD_MAX_COLUMNS = 2**31 - 1
+
+
+def check_road_size(length: float, grid: float, corners: int, speed: float, duration: float) -> None:
+    """The ring's road (``length`` m at ``grid`` m per column, per corner) within :mod:`.budget`'s limit and
+    MuJoCo's, before any of it is built: it grows with the speed and the duration."""
+    columns = length / grid + 1
+    cap = budget.limit()
+    if not (columns * corners <= cap and columns <= HFIELD_MAX_COLUMNS):   # also catches nan
+        limit = (f"past MuJoCo's limit of {HFIELD_MAX_COLUMNS} columns" if columns * corners <= cap else
+                 f"past the limit of {cap:.3g} values; raise it with {budget.OPTION} N (or {budget.ENVIRONMENT})")
+        raise SuspensionSimError(f"the ring tyre's road would be {columns:.3g} heightfield columns x {corners} "
+                                 f"corner(s) ({speed:g} m/s for {duration:g} s at a {grid:g} m grid), {limit}",
+                                 key="physics.road_grid")
 
 
 def ring_radius(model: str) -> float:

@@ -145,6 +145,20 @@ def test_max_values_holds_for_its_own_command_only(monkeypatch, tmp_path, capsys
     assert os.environ[budget.ENVIRONMENT] == "123456789"   # the caller's own setting comes back
 
 
+@pytest.mark.parametrize("rolling", [False, True])
+def test_a_ring_road_past_the_limits_is_refused_before_it_is_built(monkeypatch, rolling):
+    """The ring's road grows with speed x duration (the fuzz's 1e9 m/s road gave MuJoCo's TypeError)."""
+    monkeypatch.delenv(budget.ENVIRONMENT, raising=False)
+    road = {"kind": "cleat", "height": 0.02, "length": 0.1, "speed": 1e9, "start": 0.05, "amplitude": None}
+    s = parse_scenario(quarter(physics={"tyre": "ring", "rolling": rolling}, road=road), "s", FILE)
+    assert error_of(lambda: build_run(s)) == (
+        f"{FILE}: physics.road_grid: the ring tyre's road would be 5e+09 heightfield columns x 1 corner(s) "
+        "(1e+09 m/s for 0.1 s at a 0.02 m grid), past the limit of 2e+08 values; raise it with --max-values N "
+        "(or SUSPENSION_SIM_MAX_VALUES)")
+    monkeypatch.setenv(budget.ENVIRONMENT, "1e12")   # a raised limit still meets MuJoCo's int sizes
+    assert error_of(lambda: build_run(s)).endswith("past MuJoCo's limit of 2147483647 columns")
+
+
 def test_an_iso_8608_road_of_1e9_s_is_refused_before_it_is_generated(monkeypatch):
     monkeypatch.delenv(budget.ENVIRONMENT, raising=False)
     data = quarter(road={"kind": "iso8608", "class": "C", "duration": 1e9, "speed": 20.0, "amplitude": None})
