@@ -205,10 +205,10 @@ def test_interrupts_at_random_moments_leave_no_traceback_and_no_torn_file(setup,
             if torn:
                 problems.append(torn)
             if problems:
-                findings.append((name, i, f"{sig.name} at {delay:.2f} s", problems))
+                findings.append((name, i, f"{sig.name} at {delay:.2f} s", problems, err[-3000:]))   # stderr: the cause
     interrupted = sum(code in (130, 143) for _, code in outcomes)
     print(f"\n{len(outcomes) + sum(f[3] == 'hang' for f in findings)} trials, {interrupted} interrupted, "
           f"{len(findings)} with findings")
     assert sum(TRIALS.values()) >= 50
     assert interrupted >= 25, outcomes   # most signals land while the command runs
-    assert findings == [], "\n".join(map(repr, findings))   # every finding, not pytest's first
+    assert findings == [], "\n\n".join(f"{f[:4]!r}\n{f[4] if len(f) > 4 else ''}" for f in findings)   # every finding
