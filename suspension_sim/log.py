@@ -126,18 +126,9 @@ def simulation_fields(slugs: list[str]) -> list[str]:
     return _unique([s if re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", s) else f"sim_{s}" for s in slugs])
 
 
-def _varint(value: int) -> list[int]:
-    out = []
-    while True:
-        b, value = value & 0x7F, value >> 7
-        out.append(b | (0x80 if value else 0))
-        if not value:
-            return out
-
-
 def _tag(number: int) -> list[int]:
     """The varint key of double field ``number`` (wire type 1)."""
-    return _varint(number << 3 | 1)
+    return scene3d.varint(number << 3 | 1)
 
 
 @functools.cache   # a pure function of n, asked per pack (the live view packs every 50 ms)
@@ -206,7 +197,7 @@ def _run_layout(nsim: int, n: int) -> tuple[int, list[tuple[np.ndarray, int]]]:
     and length (bytes) and where its message starts."""
     size, at, out = _size(n), 0, []
     for i in range(nsim):
-        head = np.array(_varint((i + 1) << 3 | 2) + _varint(size), np.uint8)   # field i + 1, length-delimited
+        head = np.array(scene3d.varint((i + 1) << 3 | 2) + scene3d.varint(size), np.uint8)   # field i + 1, length-delimited
         out.append((head, at + len(head)))
         at += len(head) + size
     return at, out

@@ -87,10 +87,11 @@ def _timestamp(time_ns: int) -> bytes:
     """A serialized ``google.protobuf.Timestamp`` (``seconds`` = 1, ``nanos`` = 2, varints, zeros left
     out as protobuf does: tests/test_scene.py holds it to protobuf's own; ~20x faster than it)."""
     sec, nsec = divmod(time_ns, 1_000_000_000)
-    return (bytes([0x08, *_varint(sec)]) if sec else b"") + (bytes([0x10, *_varint(nsec)]) if nsec else b"")
+    return (bytes([0x08, *varint(sec)]) if sec else b"") + (bytes([0x10, *varint(nsec)]) if nsec else b"")
 
 
-def _varint(value: int) -> list[int]:
+def varint(value: int) -> list[int]:
+    """``value``'s protobuf base-128 varint bytes (the log's signal messages use it too)."""
     out = []
     while True:
         b, value = value & 0x7F, value >> 7
