@@ -406,16 +406,28 @@ def _versions() -> dict[str, str]:
     return dict(_installed_versions())
 
 
-@functools.cache   # a process's packages do not change while it runs (importlib.metadata: ~20 ms)
+@functools.cache   # a process's packages do not change while it runs
 def _installed_versions() -> tuple[tuple[str, str], ...]:
     from importlib import metadata as md
     out = []
     for name in ("suspension-sim", "mujoco", "numpy", "mcap", "foxglove-sdk", "foxglove-schemas-protobuf"):
         try:
-            out.append((name, md.version(name)))
+            out.append((name, _version(md.distribution(name))))
         except md.PackageNotFoundError:
             out.append((name, "unknown"))
     return tuple(out)
+
+
+def _version(dist) -> str:
+    """A distribution's ``Version:`` header, read from its METADATA without the email parser that
+    ``importlib.metadata.version`` runs on the whole file (~4 ms a package, a quarter of a short log)."""
+    text = dist.read_text("METADATA") or dist.read_text("PKG-INFO") or ""
+    for line in text.splitlines():
+        if not line.strip():   # the end of the headers
+            break
+        if line.startswith("Version:"):
+            return line[len("Version:"):].strip()
+    return dist.version   # an unusual file: the parser's answer
 
 
 @functools.cache   # the code a process runs is the code it imported: asked once (two git calls, ~10 ms)

@@ -90,6 +90,34 @@ def _timestamp(time_ns: int) -> bytes:
     return (bytes([0x08, *varint(sec)]) if sec else b"") + (bytes([0x10, *varint(nsec)]) if nsec else b"")
 
 
+def _varints(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`varint` of every value (non-negative, < 2**63) at once: ``(values, 10)`` bytes, left
+    aligned, and the length of each."""
+    parts = values.astype(np.uint64)[:, None] >> (np.arange(10, dtype=np.uint64) * np.uint64(7))
+    more = (parts >> np.uint64(7)) != 0   # another byte follows (once False, False for the rest)
+    return (parts & np.uint64(0x7F)).astype(np.uint8) | (more * 0x80).astype(np.uint8), 1 + more.sum(axis=1)
+
+
+def _timestamps(times_ns) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_timestamp` of every time at once: ``(times, 22)`` bytes, left aligned, and the length of
+    each (tests/test_scene.py holds them to :func:`_timestamp`)."""
+    sec, nsec = np.divmod(np.asarray(times_ns, np.int64), 1_000_000_000)
+    rows = len(sec)
+    (sb, sl), (nb, nl) = _varints(sec), _varints(nsec)
+    first = np.zeros((rows, 11), np.uint8)   # key 0x08 and the seconds, or nothing where they are 0
+    first[:, 0], first[:, 1:] = 0x08, sb
+    second = np.zeros((rows, 11), np.uint8)
+    second[:, 0], second[:, 1:] = 0x10, nb
+    la = np.where(sec != 0, sl + 1, 0)
+    lb = np.where(nsec != 0, nl + 1, 0)
+    col = np.arange(22)[None, :]
+    in_first = col < la[:, None]
+    out = np.where(in_first, np.take_along_axis(first, np.minimum(col, 10), axis=1),
+                   np.take_along_axis(second, np.clip(col - la[:, None], 0, 10), axis=1))
+    out[col >= (la + lb)[:, None]] = 0
+    return out, la + lb
+
+
 def varint(value: int) -> list[int]:
     """``value``'s protobuf base-128 varint bytes (the log's signal messages use it too)."""
     out = []
@@ -147,10 +175,8 @@ def copies(make: Callable[[list[float], int], bytes], values: np.ndarray, times_
     out: list[bytes] = [b""] * rows
     if not rows:
         return out
-    stamp = [_timestamp(t) for t in times_ns] if stamps else [b""] * rows
-    groups: dict[int, list[int]] = {}
-    for j, s in enumerate(stamp):
-        groups.setdefault(len(s), []).append(j)
+    stamp, lengths = _timestamps(times_ns) if stamps else (np.zeros((rows, 0), np.uint8), np.zeros(rows, int))
+    groups = {int(n): np.flatnonzero(lengths == n) for n in np.unique(lengths)}
     sentinel = _sentinels(n)
     raw = np.ascontiguousarray(values, dtype="<f8").view(np.uint8).reshape(rows, n * 8)
     for length, js in groups.items():
@@ -164,17 +190,15 @@ def copies(make: Callable[[list[float], int], bytes], values: np.ndarray, times_
         else:
             template, places = known
         if places is None:
-            for j in js:
+            for j in js.tolist():
                 out[j] = make(values[j].tolist(), times_ns[j])
             continue
         doubles, stamp_at = places
-        idx = np.asarray(js)
         a = np.tile(np.frombuffer(template, np.uint8), (len(js), 1))
-        a[:, doubles] = raw[idx]
+        a[:, doubles] = raw[js]
         if len(stamp_at):
-            s = np.frombuffer(b"".join([stamp[j] for j in js]), np.uint8).reshape(len(js), length)
-            a[:, stamp_at] = np.tile(s, (1, len(stamp_at) // length))
-        for j, row in zip(js, a):
+            a[:, stamp_at] = np.tile(stamp[js, :length], (1, len(stamp_at) // length))
+        for j, row in zip(js.tolist(), a):
             out[j] = row.tobytes()
     return out
 

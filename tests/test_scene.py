@@ -61,6 +61,16 @@ def test_timestamps_are_protobufs_own():
         assert scene._timestamp(t) == Timestamp(seconds=sec, nanos=nsec).SerializeToString(), t
 
 
+def test_timestamps_at_once_are_each_ones_own():
+    rng = np.random.default_rng(3)
+    times = [0, 1, 127, 128, 16_383, 16_384, 999_999_999, 10 ** 9, 10 ** 9 + 1, 15 * 10 ** 9 + 16_000_000,
+             2 ** 40 + 3, 300 * 10 ** 9, 2 ** 62 + 5, 2 ** 63 - 1]
+    times += rng.integers(0, 2 ** 63 - 1, 200).tolist() + rng.integers(0, 10 ** 11, 200).tolist()
+    rows, lengths = scene._timestamps(times)
+    for t, row, n in zip(times, rows, lengths.tolist()):
+        assert row[:n].tobytes() == scene._timestamp(t) and not row[n:].any(), t
+
+
 def test_copies_fall_back_to_protobuf_where_a_template_is_ambiguous():
     tf = FrameTransforms()
     t = tf.transforms.add()
