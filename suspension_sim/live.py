@@ -29,17 +29,26 @@ import argparse
 import contextlib
 import csv
 import json
+import os
 import signal
 import sys
 import threading
 import time
+from dataclasses import dataclass
+from multiprocessing import AuthenticationError
+from multiprocessing.connection import Client, Listener
 from pathlib import Path
 
 import foxglove
+import numpy as np
 from foxglove.websocket import Capability, ServerListener
+from google.protobuf import descriptor_pb2
 
 from .errors import SuspensionSimError
 from .log import INFO, LOG_SCHEMA, WARNING, Recording, log_message, record
+from .log import (SignalColumns, _signal_fields, _signal_values, _unique, pack_run_signals, signals_schema,
+                  simulation_fields, slug)   # campaign --live: the running batches' signals
+from .scene import varint
 
 DEFAULT_PORT = 8765
 GRACE = 0.3   # s after the first subscription, for a client's other subscriptions to arrive
@@ -294,14 +303,230 @@ def _number(v: str):
         return v
 
 
-def campaign_progress(args, results_csv: Path, inner):
-    """``campaign --live``: the progress callback to give the campaign (``inner`` itself without
-    ``--live``); its server runs until the process ends."""
+CAMPAIGN_SIGNALS_TOPIC = "/campaign/signals"
+CAMPAIGN_SIGNALS_MESSAGE = "suspension_sim.CampaignSignals"
+BATCH_FIELDS = ("t", "slot", "batch", "controller", "batch_key")   # after the simulations' fields
+
+
+@contextlib.contextmanager
+def campaign_stream(args, campaign, results_csv: Path, inner):
+    """``campaign --live``: ``(progress, run)`` to give :func:`~suspension_sim.campaign.run_campaign`:
+    without ``--live``, ``inner`` itself and :func:`~suspension_sim.campaign.run_job` (nothing else
+    runs: no server, no hook in the runner); with it, a progress callback that also publishes each new
+    results row, and with ``args.live_signals`` (not on Dask) a job runner that streams the running
+    batches' signals (:class:`SignalsRelay`).  The server runs until the process ends."""
+    from .campaign import run_job
     if not args.live:
-        return inner
+        yield inner, run_job
+        return
     server = LiveServer(args.port)
     progress = CampaignStream(server, results_csv, inner)
-    print(f"live: serving {server.url}: each finished simulation's row on /campaign/simulations; waiting for a "
-          f"client, Ctrl-C to stop", file=sys.stderr, flush=True)
-    server.wait_for_subscriber()
-    return progress
+    signals = args.live_signals and not args.scheduler
+    relay = SignalsRelay(server, campaign) if signals else None
+    what = "each finished simulation's row on /campaign/simulations" + (
+        f", the running batches' signals on {CAMPAIGN_SIGNALS_TOPIC}" if signals else "")
+    print(f"live: serving {server.url}: {what}; waiting for a client, Ctrl-C to stop", file=sys.stderr, flush=True)
+    finished = False
+    try:
+        server.wait_for_subscriber()
+        yield progress, (relay.runner() if relay else run_job)
+        finished = True
+    finally:
+        if relay is not None:
+            relay.close(drain=finished)
+
+
+def campaign_signal_fields(compiled, probes) -> tuple[list[str], list[int], int]:
+    """The fields of each simulation on ``/campaign/signals``: the log's signal fields but MuJoCo's
+    ``qpos_i``, ``qvel_i``, ``act_i`` (their number changes with the tyre tier, which a campaign may sweep;
+    the plant's states by name remain).  Also their columns among the log's, and the log's count."""
+    layout = SignalColumns.of(compiled, probes)
+    every = _signal_fields(layout)
+    internal = set(layout.qpos + layout.qvel + layout.act)
+    keep = [i for i, name in enumerate(every) if name not in internal]
+    return [every[i] for i in keep], keep, len(every)
+
+
+def campaign_simulations(labels: list[str]) -> list[str]:
+    """The field of each simulation (campaign point) in a ``CampaignSignals`` message: the log's
+    (:func:`~suspension_sim.log.simulation_fields`), ``sim_<slug>`` where that is a batch field's name."""
+    names = simulation_fields(_unique([slug(label) for label in labels]))
+    return [f"sim_{n}" if n in BATCH_FIELDS else n for n in names]
+
+
+def campaign_signals_schema(fields: list[str], simulations: list[str]) -> bytes:
+    """The ``FileDescriptorSet`` of ``message CampaignSignals { SimulationSignals <simulation> = 1..n;
+    double t; uint32 slot; uint32 batch; string controller; string batch_key; }``, ``SimulationSignals``
+    being the log's (:func:`~suspension_sim.log.signals_schema`) on ``fields``."""
+    F = descriptor_pb2.FieldDescriptorProto
+    fds = descriptor_pb2.FileDescriptorSet.FromString(signals_schema(fields, simulations))
+    file = fds.file[0]
+    file.name = "suspension_sim/campaign_signals.proto"
+    top = file.message_type[0]
+    top.name = CAMPAIGN_SIGNALS_MESSAGE.split(".")[1]
+    for j, (name, kind) in enumerate(zip(BATCH_FIELDS, (F.TYPE_DOUBLE, F.TYPE_UINT32, F.TYPE_UINT32,
+                                                         F.TYPE_STRING, F.TYPE_STRING))):
+        top.field.add(name=name, number=len(simulations) + 1 + j, type=kind, label=F.LABEL_OPTIONAL)
+    return fds.SerializeToString()
+
+
+def _field_bytes(number: int, value) -> bytes:
+    """One protobuf field: a uint32 (varint) or a string."""
+    if isinstance(value, int):
+        return bytes(varint(number << 3) + varint(value))
+    data = value.encode()
+    return bytes(varint(number << 3 | 2) + varint(len(data))) + data
+
+
+class SignalsRelay:
+    """``campaign --live``: the running batches' signals, from wherever they run, on ``/campaign/signals``.
+
+    Each batch's job runner (:meth:`runner`, picklable: pool workers run it) connects to this process
+    (a ``multiprocessing.connection`` Unix socket, with a random key) and its ``on_chunk`` hook sends
+    every chunk's new ticks, packed (:class:`BatchSignals`); a thread per connection here adds the batch's
+    fields and logs one ``CampaignSignals`` message per control tick, at the batch's simulated time.
+    ``slot``: the worker process running it (0 .. workers - 1, in the order they first send), so that
+    a plot follows one worker; ``batch``: its number in the campaign (1 .. batches, as the jobs are
+    listed); ``batch_key``: the results rows' ``batch``.
+    """
+
+    def __init__(self, server: LiveServer, campaign):
+        from .campaign import jobs
+        from .model import compile_model, probes
+        all_jobs = jobs(campaign)
+        self.numbers = {j.batch: n + 1 for n, j in enumerate(all_jobs)}
+        first = all_jobs[0]
+        compiled = compile_model(first.scenario().model, first.points[0].values, scene=False)
+        self.fields = tuple(campaign_signal_fields(compiled, probes(compiled))[0])
+        self.simulations = campaign_simulations([p.label for p in first.points])
+        self.channel = server.channel(CAMPAIGN_SIGNALS_TOPIC, CAMPAIGN_SIGNALS_MESSAGE,
+                                      campaign_signals_schema(list(self.fields), self.simulations))
+        self.key = os.urandom(32)
+        self.listener = Listener(family="AF_UNIX", authkey=self.key)
+        self.slots: dict[int, int] = {}
+        self.lock = threading.Lock()
+        self.closing = threading.Event()
+        self.threads: list[threading.Thread] = []
+        self.published = 0   # messages logged (for the measurement)
+        self.accepter = threading.Thread(target=self._accept, name="campaign-signals", daemon=True)
+        self.accepter.start()
+
+    def runner(self) -> "SignalsRunner":
+        return SignalsRunner(self.listener.address, self.key, self.fields)
+
+    def close(self, drain: bool = True, timeout: float = 5.0) -> None:
+        """Stop accepting; let the connections still open (batches that end now) finish, ``timeout`` s at
+        most each (after an interrupt their workers are gone: they end at once); then, with ``drain``,
+        let the server's queues empty."""
+        self.closing.set()
+        with contextlib.suppress(OSError, EOFError, AuthenticationError):
+            Client(self.listener.address, authkey=self.key).close()   # wakes accept()
+        self.accepter.join(timeout)
+        for t in list(self.threads):
+            t.join(timeout)
+        self.listener.close()
+        if drain and self.published:
+            time.sleep(DRAIN)   # the server stops when the process ends
+
+    def _accept(self) -> None:
+        while not self.closing.is_set():
+            try:
+                conn = self.listener.accept()
+            except (OSError, EOFError, AuthenticationError):
+                continue
+            if self.closing.is_set():
+                conn.close()
+                return
+            t = threading.Thread(target=self._serve, args=(conn,), name="campaign-signals-batch", daemon=True)
+            self.threads = [th for th in self.threads if th.is_alive()] + [t]
+            t.start()
+
+    def _serve(self, conn) -> None:
+        """One batch: its head ``(pid, batch key, controller, dt, message size)``, then its chunks
+        ``(first tick, blob)`` until the worker closes the connection."""
+        with conn:
+            try:
+                pid, key, controller, dt, size = conn.recv()
+                with self.lock:
+                    slot = self.slots.setdefault(pid, len(self.slots))
+                n = len(self.simulations) + 2   # the first field after the simulations' and t
+                tail = b"".join(_field_bytes(n + j, v) for j, v in
+                                enumerate((slot, self.numbers.get(key, 0), controller, key)))
+                while True:
+                    lo, blob = conn.recv()
+                    self._publish(lo, blob, size, tail, dt)
+            except (EOFError, OSError):   # the batch ended (or its worker was terminated)
+                return
+
+    def _publish(self, lo: int, blob: bytes, size: int, tail: bytes, dt: float) -> None:
+        count = len(blob) // size
+        ticks_ns = np.rint(np.arange(lo, lo + count) * dt * 1e9).astype(np.int64).tolist()
+        log = self.channel.log
+        for j, t_ns in enumerate(ticks_ns):
+            log(blob[j * size:(j + 1) * size] + tail, log_time=t_ns)
+        self.published += count
+
+
+@dataclass(frozen=True)
+class SignalsRunner:
+    """A campaign job runner (picklable) that streams its batch's signals to a :class:`SignalsRelay`:
+    :func:`~suspension_sim.campaign.run_job` with a :class:`BatchSignals` hook.  If the relay cannot be
+    reached (it closed) the batch runs without it; if it goes away during the batch, the hook stops."""
+
+    address: str
+    key: bytes
+    fields: tuple[str, ...]
+
+    def __call__(self, job) -> list[dict]:
+        from .campaign import run_job
+        try:
+            conn = Client(self.address, authkey=self.key)
+        except (OSError, EOFError, AuthenticationError):
+            return run_job(job)
+        with conn:
+            return run_job(job, watch=lambda run: BatchSignals(job, run, conn, self.fields))
+
+
+class BatchSignals:
+    """The runner's ``on_chunk`` hook of one batch: each chunk's new ticks as ``CampaignSignals``
+    messages but for the batch's own fields (the relay adds those), sent to the relay in one blob.
+    A tick is sent once its inputs are known; the last (states only) with the last chunk."""
+
+    def __init__(self, job, run, conn, fields: tuple[str, ...]):
+        from .model import probes
+        self.conn, self.probes = conn, probes(run.models[0])
+        names, self.keep, self.n_all = campaign_signal_fields(run.models[0], self.probes)
+        self.N = run.scenario.loop.samples
+        self.sent = 0
+        self.live = tuple(names) == fields   # one model per campaign: always, unless a bug says otherwise
+        nsim = len(run.models)
+        self.t_tag = bytes(varint((nsim + 1) << 3 | 1))
+        size = _run_size(nsim, len(names)) + len(self.t_tag) + 8
+        if self.live:
+            self._send((os.getpid(), job.batch, job.controller, run.scenario.loop.control_step, size))
+
+    def __call__(self, trajectories) -> None:
+        k1 = trajectories.command.shape[1]   # ticks 0..k1 - 1 have their inputs
+        hi = k1 + 1 if k1 >= self.N else k1
+        if not self.live or hi <= self.sent:
+            return
+        tr = trajectories
+        a = _signal_values(tr, self.probes, self.sent, hi, self.n_all)[:, :, self.keep]
+        rows = np.frombuffer(b"".join(pack_run_signals(a)), np.uint8).reshape(hi - self.sent, -1)
+        t = np.empty((hi - self.sent, len(self.t_tag) + 8), np.uint8)
+        t[:, :len(self.t_tag)] = np.frombuffer(self.t_tag, np.uint8)
+        t[:, len(self.t_tag):] = (np.arange(self.sent, hi) * tr.control_step).astype("<f8")[:, None].view(np.uint8)
+        self._send((self.sent, np.hstack([rows, t]).tobytes()))
+        self.sent = hi
+
+    def _send(self, message) -> None:
+        try:
+            self.conn.send(message)
+        except OSError:   # the relay is gone: the batch goes on, unwatched
+            self.live = False
+
+
+def _run_size(nsim: int, n: int) -> int:
+    """The bytes of one tick of :func:`~suspension_sim.log.pack_run_signals` for ``nsim`` simulations of
+    ``n`` fields."""
+    return len(pack_run_signals(np.zeros((nsim, 1, n)))[0])

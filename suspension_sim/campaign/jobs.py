@@ -11,7 +11,7 @@ import json
 import math
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Callable, Mapping
 
 import numpy as np
 
@@ -131,10 +131,15 @@ def make_job(c: Campaign, ctl: ControllerEntry, v: Variant) -> Job:
                imported=load_lti(ctl.path) if ctl.kind == "lti" else None)
 
 
-def run_job(job: Job) -> list[dict]:
-    """Run one batch; return its rows.  Runs in any process (local pool or Dask worker)."""
+def run_job(job: Job, watch: Callable[[Run], Callable[[Trajectories], None] | None] | None = None) -> list[dict]:
+    """Run one batch; return its rows.  Runs in any process (local pool or Dask worker).
+
+    ``watch``: called with the built batch before it runs, it gives the runner's ``on_chunk`` hook
+    (:func:`~suspension_sim.runner.run_batch`; ``campaign --live`` streams the running signals with it), or
+    None.  Without it (every campaign without ``--live``) the runner has no hook at all.
+    """
     r = job.build()
-    tr = r.simulate(threads=job.threads, engine=job.engine)
+    tr = r.simulate(threads=job.threads, engine=job.engine, on_chunk=None if watch is None else watch(r))
     if tr.interrupted:    # Ctrl-C: the batch is not finished, so it must not be recorded as such
         raise KeyboardInterrupt
     return job_rows(job, r, tr)

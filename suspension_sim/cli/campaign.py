@@ -2,6 +2,7 @@
 campaign, and MCAP logs of each controller's worst runs."""
 from __future__ import annotations
 
+import argparse
 import sys
 from pathlib import Path
 
@@ -32,7 +33,10 @@ def register(sub) -> None:
     p.add_argument("--html", action="store_true",
                    help="also write plots/report.html: the figures inline, the summary tables, one file to send")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
-    live.add_arguments(p, "finished simulations' results")
+    live.add_arguments(p, "finished simulations' results and the running batches' signals")
+    p.add_argument("--live-signals", action=argparse.BooleanOptionalAction, default=True,
+                   help="with --live: also stream the running batches' signals on /campaign/signals "
+                        "(default; not with --scheduler)")
     p.set_defaults(run=run)
 
 
@@ -52,10 +56,11 @@ def run(args) -> int:
         f"on {where}")
     for note in campaign.notes:
         say(f"note: {note}")
-    progress = live.campaign_progress(args, out / "results.csv", None if args.quiet else progress_bar())
-    outcome = run_campaign(campaign, out, scheduler=args.scheduler, workers=args.workers,
-                           progress=progress, plots=not args.no_plots, say=say,
-                           worst=args.worst, engine=args.engine, html=args.html)
+    with live.campaign_stream(args, campaign, out / "results.csv",
+                              None if args.quiet else progress_bar()) as (progress, job_runner):
+        outcome = run_campaign(campaign, out, scheduler=args.scheduler, workers=args.workers,
+                               progress=progress, plots=not args.no_plots, say=say,
+                               worst=args.worst, engine=args.engine, html=args.html, run=job_runner)
     print(format_summary(outcome.summaries, campaign))
     print(f"{outcome.ran} simulation(s) run, {outcome.skipped} resumed, {outcome.seconds:.1f} s; "
           f"wrote {out / 'results.csv'}, {out / 'summary.txt'}" + ("" if args.no_plots else f", {out / 'plots'}/")
