@@ -21,7 +21,28 @@ simulated).
 publishes each finished simulation's results row as the campaign writes it
 (``/campaign/simulations``, JSON; log time = the row's index in seconds, so
 that plots show one point per simulation) and a ``foxglove.Log`` line about
-it (``/campaign/events``).  Its server runs until the process ends.
+it (``/campaign/events``), and the running batches' signals on
+``/campaign/signals`` (``suspension_sim.CampaignSignals``, protobuf; not with
+``--no-live-signals``, nor on Dask): one message per control tick of a
+running batch, stamped with the batch's simulated time, holding a
+``SimulationSignals`` per campaign point (the first ``LIVE_SIMULATIONS`` = 64
+of them; the log's fields by name, but MuJoCo's ``qpos_i``/``qvel_i``/``act_i``;
+the point's slug as in a log, e.g. ``nominal``, ``vertex_01``) and the
+batch's ``t`` (its simulated time, s),
+``slot`` (the worker running it, 0 .. workers - 1), ``batch`` (its number,
+1 .. batches), ``controller`` and ``batch_key`` (the results rows'
+``batch``).  Each job's runner, in a pool worker or in this process, sends
+the new ticks of every chunk (the runner's ``on_chunk``, every 5% of the
+run) through a Unix socket to a thread of this process
+(:class:`SignalsRelay`), which publishes them unpaced.  To plot the running
+simulations in Foxglove's Plot panel: a series per worker,
+``/campaign/signals{slot==0}.nominal.body_acc``,
+``/campaign/signals{slot==1}.nominal.body_acc``, ... (a filter on the top
+message keeps one worker's batches; ``{batch==3}`` one batch,
+``{controller=="passive"}`` one controller), against the timestamp or the
+path ``/campaign/signals{slot==0}.t``; each new batch on a worker starts
+again at t = 0.  A campaign without ``--live`` has no server, no relay and
+no hook in its runner.  Its server runs until the process ends.
 """
 from __future__ import annotations
 
@@ -306,6 +327,7 @@ def _number(v: str):
 CAMPAIGN_SIGNALS_TOPIC = "/campaign/signals"
 CAMPAIGN_SIGNALS_MESSAGE = "suspension_sim.CampaignSignals"
 BATCH_FIELDS = ("t", "slot", "batch", "controller", "batch_key")   # after the simulations' fields
+LIVE_SIMULATIONS = 64   # a batch's first points streamed: a message per tick holds them all (~150 B each)
 
 
 @contextlib.contextmanager
@@ -354,6 +376,19 @@ def campaign_simulations(labels: list[str]) -> list[str]:
     return [f"sim_{n}" if n in BATCH_FIELDS else n for n in names]
 
 
+def campaign_layout(campaign) -> tuple[dict[str, int], tuple[str, ...], list[str]]:
+    """Of a campaign's ``/campaign/signals``: each batch's number by its key, the fields of a simulation
+    (:func:`campaign_signal_fields`, from one model: the campaign has one) and the simulations' fields."""
+    from .campaign import jobs
+    from .model import compile_model, probes
+    all_jobs = jobs(campaign)
+    first = all_jobs[0]
+    compiled = compile_model(first.scenario().model, first.points[0].values, scene=False)
+    fields = tuple(campaign_signal_fields(compiled, probes(compiled))[0])
+    return ({j.batch: n + 1 for n, j in enumerate(all_jobs)}, fields,
+            campaign_simulations([p.label for p in first.points])[:LIVE_SIMULATIONS])
+
+
 def campaign_signals_schema(fields: list[str], simulations: list[str]) -> bytes:
     """The ``FileDescriptorSet`` of ``message CampaignSignals { SimulationSignals <simulation> = 1..n;
     double t; uint32 slot; uint32 batch; string controller; string batch_key; }``, ``SimulationSignals``
@@ -391,14 +426,7 @@ class SignalsRelay:
     """
 
     def __init__(self, server: LiveServer, campaign):
-        from .campaign import jobs
-        from .model import compile_model, probes
-        all_jobs = jobs(campaign)
-        self.numbers = {j.batch: n + 1 for n, j in enumerate(all_jobs)}
-        first = all_jobs[0]
-        compiled = compile_model(first.scenario().model, first.points[0].values, scene=False)
-        self.fields = tuple(campaign_signal_fields(compiled, probes(compiled))[0])
-        self.simulations = campaign_simulations([p.label for p in first.points])
+        self.numbers, self.fields, self.simulations = campaign_layout(campaign)
         self.channel = server.channel(CAMPAIGN_SIGNALS_TOPIC, CAMPAIGN_SIGNALS_MESSAGE,
                                       campaign_signals_schema(list(self.fields), self.simulations))
         self.key = os.urandom(32)
@@ -490,7 +518,8 @@ class SignalsRunner:
 class BatchSignals:
     """The runner's ``on_chunk`` hook of one batch: each chunk's new ticks as ``CampaignSignals``
     messages but for the batch's own fields (the relay adds those), sent to the relay in one blob.
-    A tick is sent once its inputs are known; the last (states only) with the last chunk."""
+    A tick is sent once its inputs are known; the last (states only) with the last chunk.  Only the
+    batch's first :data:`LIVE_SIMULATIONS` points (its nominal and vertices first) are streamed."""
 
     def __init__(self, job, run, conn, fields: tuple[str, ...]):
         from .model import probes
@@ -499,7 +528,7 @@ class BatchSignals:
         self.N = run.scenario.loop.samples
         self.sent = 0
         self.live = tuple(names) == fields   # one model per campaign: always, unless a bug says otherwise
-        nsim = len(run.models)
+        self.nsim = nsim = min(len(run.models), LIVE_SIMULATIONS)
         self.t_tag = bytes(varint((nsim + 1) << 3 | 1))
         size = _run_size(nsim, len(names)) + len(self.t_tag) + 8
         if self.live:
@@ -511,7 +540,7 @@ class BatchSignals:
         if not self.live or hi <= self.sent:
             return
         tr = trajectories
-        a = _signal_values(tr, self.probes, self.sent, hi, self.n_all)[:, :, self.keep]
+        a = _signal_values(tr, self.probes, self.sent, hi, self.n_all)[:self.nsim, :, self.keep]
         rows = np.frombuffer(b"".join(pack_run_signals(a)), np.uint8).reshape(hi - self.sent, -1)
         t = np.empty((hi - self.sent, len(self.t_tag) + 8), np.uint8)
         t[:, :len(self.t_tag)] = np.frombuffer(self.t_tag, np.uint8)
