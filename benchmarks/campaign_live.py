@@ -11,11 +11,12 @@ Default campaign: the shipped ``quarter_beyond_polytope`` (4 batches of 44 simul
    start-up or the wait for a client), and the CPU time of its process tree (itself, the forkserver, the
    workers; sampled from ``/proc`` every 0.1 s, Linux only) and of the client; each turn's, then the median
    ratios.
-2. **The hook alone** (``--skip-hook`` skips it): every batch of the campaign in this process, one thread,
-   :func:`~suspension_sim.campaign.run_job` without a hook and with the live view's
-   (:class:`~suspension_sim.live.BatchSignals`, sending into a pipe that a thread of this process empties):
-   CPU time of this process, best of ``--repeat``, so the ratio is the extra CPU a worker spends
-   (plus the unpickling on the relay's side).
+2. **In one process** (``--skip-hook`` skips it): every batch of the campaign in this process, in turns
+   :func:`~suspension_sim.campaign.run_job` and the live view's runner (:class:`~suspension_sim.live.SignalsRunner`
+   to a real :class:`~suspension_sim.live.SignalsRelay` and server, a client of this process subscribed):
+   per batch the least thread CPU time of ``--repeat`` tries (the extra CPU a worker spends: the runner's
+   smaller chunks, the signals, packing, sending), the relay's threads' CPU (receiving, publishing) and
+   the client's.  Thread CPU time is what a loaded machine disturbs least.
 """
 from __future__ import annotations
 
@@ -30,7 +31,6 @@ import subprocess
 import sys
 import threading
 import time
-from multiprocessing import Pipe
 
 import websockets
 
@@ -127,37 +127,43 @@ def end_to_end(campaign: str, signals: bool, workers: int | None, out: str) -> t
     return seconds, sampler.total, counts.pop("cpu"), counts
 
 
-def hook_alone(campaign: str, repeat: int) -> tuple[float, float]:
+def hook_alone(campaign: str, repeat: int) -> dict[str, float]:
+    """Every batch in this process, in turns without and with the live view's runner (a real relay and
+    server, this module's client subscribed): per batch the least thread CPU time of ``repeat`` tries,
+    summed; the relay's threads' CPU (per pass) and the client's."""
     c = load_campaign(folder("campaigns") / f"{campaign}.toml" if "/" not in campaign else campaign)
     todo = jobs(c)
     run_job(todo[0])   # warm up: imports, compiled models
-    parent, child = Pipe()
-    fields = live.campaign_layout(c)[1]
+    relay_cpu = []
+    serve = live.SignalsRelay._serve
 
-    def drain() -> None:
-        try:
-            while True:
-                parent.recv()
-        except EOFError:
-            pass
-    reader = threading.Thread(target=drain, daemon=True)
-    reader.start()
-
-    def plain() -> None:
-        for j in todo:
-            run_job(j)
-
-    def hooked() -> None:
-        for j in todo:
-            run_job(j, watch=lambda r, j=j: live.BatchSignals(j, r, child, fields))
-    best = {"plain": float("inf"), "hooked": float("inf")}
+    def timed_serve(self, conn) -> None:   # the relay's thread, timed
+        t0 = time.thread_time()
+        serve(self, conn)
+        relay_cpu.append(time.thread_time() - t0)
+    live.SignalsRelay._serve = timed_serve
+    server = live.LiveServer(0)
+    relay = live.SignalsRelay(server, c)
+    counts: dict = {}
+    client = threading.Thread(target=_client, args=(server.url, 1, counts), daemon=True)
+    client.start()
+    server.wait_for_subscriber()
+    runner = relay.runner()
+    plain, hooked = [float("inf")] * len(todo), [float("inf")] * len(todo)
     for _ in range(repeat):
-        for name, fn in (("plain", plain), ("hooked", hooked)):
-            t0 = time.process_time()
-            fn()
-            best[name] = min(best[name], time.process_time() - t0)
-    child.close()
-    return best["plain"], best["hooked"]
+        for k, j in enumerate(todo):
+            t0 = time.thread_time()
+            run_job(j)
+            t1 = time.thread_time()
+            runner(j)
+            t2 = time.thread_time()
+            plain[k], hooked[k] = min(plain[k], t1 - t0), min(hooked[k], t2 - t1)
+    relay.close()
+    server.close()
+    client.join(60)
+    live.SignalsRelay._serve = serve
+    return {"plain": sum(plain), "hooked": sum(hooked), "relay": sum(relay_cpu) / repeat,
+            "client": counts.pop("cpu") / repeat, "messages": counts.get(live.CAMPAIGN_SIGNALS_TOPIC, 0)}
 
 
 def main() -> None:
@@ -182,9 +188,11 @@ def main() -> None:
     print(f"end to end, median of {args.repeat}: {statistics.median(wall):.3f}x wall (execution), "
           f"{statistics.median(cpu):.3f}x CPU of the campaign's processes (start-up included)", flush=True)
     if not args.skip_hook:
-        plain, hooked = hook_alone(args.campaign, args.repeat)
-        print(f"hook alone (CPU, best of {args.repeat}): {plain:.2f} s without, {hooked:.2f} s with: "
-              f"{hooked / plain:.3f}x", flush=True)
+        h = hook_alone(args.campaign, args.repeat)
+        print(f"in this process (thread CPU, each batch's best of {args.repeat}): the batches {h['plain']:.2f} s "
+              f"without the live view's runner, {h['hooked']:.2f} s with it ({h['hooked'] / h['plain']:.3f}x); "
+              f"per pass the relay's threads {h['relay']:.2f} s ({h['relay'] / h['plain']:.1%} of the batches), "
+              f"the client {h['client']:.2f} s; {h['messages']} signal messages received", flush=True)
     print(f"load average after: {os.getloadavg()}")
 
 

@@ -51,6 +51,7 @@ import contextlib
 import csv
 import json
 import os
+import pickle
 import signal
 import sys
 import threading
@@ -483,8 +484,8 @@ class SignalsRelay:
                 while True:
                     lo, blob = conn.recv()
                     self._publish(lo, blob, size, tail, dt)
-            except (EOFError, OSError):   # the batch ended (or its worker was terminated)
-                return
+            except (EOFError, OSError, pickle.UnpicklingError):   # the batch ended, or its worker was
+                return                                              # terminated or interrupted mid-send
 
     def _publish(self, lo: int, blob: bytes, size: int, tail: bytes, dt: float) -> None:
         count = len(blob) // size

@@ -154,12 +154,14 @@ def test_without_signals_or_without_live_nothing_is_added(tmp_path):
         assert progress is inner and runner is run_job
 
 
-def test_ctrl_c_on_a_live_campaign_with_pool_workers_is_one_line_and_exit_130(tmp_path):
-    """SIGINT to the whole process group (a terminal's Ctrl-C) while a client receives the signals: the
-    workers ignore it, the command ends with ``error: interrupted`` and 130, no traceback, no hang."""
+@pytest.mark.parametrize("workers", ["2", "1"])
+def test_ctrl_c_on_a_live_campaign_is_one_line_and_exit_130(workers, tmp_path):
+    """SIGINT to the whole process group (a terminal's Ctrl-C) while a client receives the signals, from
+    pool workers (which ignore it) or from the batch running in the command itself: the command ends with
+    ``error: interrupted`` and 130, no traceback, no hang."""
     path = _campaign(tmp_path, [H2GC, LQR], 1.0,
                      "uncertainty = {M_s = 0.2, M_c = 0.2}\n\n[roads]\namplitude = [0.01, 0.02, 0.03]")
-    proc = _start(path, tmp_path / "out", "--workers", "2", session=True)
+    proc = _start(path, tmp_path / "out", "--workers", workers, session=True)
     subs, received, _ = asyncio.run(_receive(proc.url(), topics_expected=3, stop_after=100,
                                              on_stop=lambda: os.killpg(proc.p.pid, signal.SIGINT)))
     rc = proc.wait()

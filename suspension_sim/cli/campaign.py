@@ -1,5 +1,6 @@
-"""``suspension-sim campaign CAMPAIGN.toml [-o DIR] [--scheduler URL] [--workers N] [--worst N] [--engine E] [--html]``: a robustness
-campaign, and MCAP logs of each controller's worst runs."""
+"""``suspension-sim campaign CAMPAIGN.toml [-o DIR] [--scheduler URL] [--workers N] [--worst N] [--engine E]
+[--html] [--live [--port P] [--no-live-signals]]``: a robustness campaign, and MCAP logs of each controller's
+worst runs; with ``--live``, streamed to Foxglove as it runs (:mod:`suspension_sim.live`)."""
 from __future__ import annotations
 
 import argparse
