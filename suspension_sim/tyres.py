@@ -31,7 +31,12 @@ moves and whose contact forces it reads (the ``tyre_force_<c>`` and
     on its ``surge`` slide, so the wheel is over ``s0 + v t`` (to the car's
     measured speed deviation), and the contact sees the ring's real sliding
     velocity: friction and wheel spin.  Nothing moves between physics
-    steps, so a control step is one ``nstep`` call.
+    steps, so a control step is one ``nstep`` call.  Each strip is a
+    window too: once per control step its heightfield gets the cells the
+    ring can touch within that step (over the car's track, at every RK4
+    stage) and its mocap body moves, by whole cells, to hold them where
+    the whole road would have them; the road surface in the world is the
+    whole road's, to rounding.
 
 The recorded tyre force is the contact sensor's (0 when airborne); the
 tyre length is the wheel centre's height (as the point tyre's actuator
@@ -41,6 +46,8 @@ spring's compression, so that ``road - length`` is the spring's deflection.
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+
+import math
 
 import mujoco
 import numpy as np
@@ -60,6 +67,11 @@ MOCAP_SPEC = int(mujoco.mjtState.mjSTATE_MOCAP_POS)
 # of sink into the road (its static sink is 0.1-0.2 mm; 5 mm is 78 kN on one contact at 100 K_p) and 1 mm
 # for a cell's interior, which may stand above its vertices by up to grid^2 max(curvature) / 8
 RING_DEPTH = 6e-3
+# m: how far a rolling car's x may stray from v t, or a batch's cars from one another, for the window sized
+# before the run to hold the cells they touch: the longitudinal impulse over the surge slide's armature
+# (measured 3e-4 m over 10 s of the full car on an ISO class C road at 20 m/s, its speed falling by 5e-6 m/s
+# each second); past it a window may need more columns than it has, a one-line error (RoadDrive.relay)
+ROLLING_STRAY = 1e-3
 
 
 def road_speed(road, physics: PhysicsOptions) -> float:
@@ -87,11 +99,15 @@ def run_physics(physics: PhysicsOptions, road, duration: float, model: str | Non
     check_road_size(length, physics.road_grid, len(LAYOUTS[model].corners) if model else 4, speed, duration)
     physics = replace(physics, road_length=physics.road_grid * np.ceil(length / physics.road_grid),
                       speed=speed if physics.rolling else physics.speed)
-    if control_step is None or model is None or physics.rolling:   # a rolling car needs the whole road
+    if control_step is None or model is None:
         return physics
     columns, start, speed, profile = ring_road(physics, road)
-    span, _ = ring_windows(columns, profile, ring_radius(model), start, speed, control_step,
-                           round(control_step / physics.timestep), np.arange(int(round(duration / control_step))))
+    nsub, steps = round(control_step / physics.timestep), int(round(duration / control_step))
+    if physics.rolling:
+        span = RollingLattice.of(columns, profile, ring_radius(model), start, speed, control_step, nsub, steps).track
+    else:
+        span, _ = ring_windows(columns, profile, ring_radius(model), start,
+                               track_positions(start, speed, control_step, nsub, np.arange(steps)))
     width = int(np.max(span[:, 1] - span[:, 0])) + 1 if len(span) else len(columns)
     return replace(physics, road_window=physics.road_grid * (width - 1))
 
@@ -135,21 +151,30 @@ def ring_depth(columns: np.ndarray, profile: np.ndarray, start: float) -> float:
     return RING_DEPTH + max(0.0, float(max(np.interp(start, columns, p) for p in profile.T)))
 
 
-def ring_windows(columns: np.ndarray, profile: np.ndarray, radius: float, start: float, speed: float,
-                 dt: float, nsub: int, steps: np.ndarray, chunk: int = 512) -> tuple[np.ndarray, np.ndarray]:
-    """``(span, rest)``: for each control step ``k`` of ``steps``, ``span[i] = (first, last)`` column a
-    ring may touch in it, at any of the road positions MuJoCo sees (the middle of each physics step and
-    the end of the step, where the sensors are read), on any corner, and ``rest[i]`` the height ``L`` of
-    each corner's rigid ring at the end of the step.
+def track_positions(start: float, speed: float, dt: float, nsub: int, steps: np.ndarray) -> np.ndarray:
+    """``(len(steps), nsub + 1)``: where MuJoCo sees the road under the wheels of a still car in each control
+    step ``k`` of ``steps`` of ``nsub`` physics steps: the strips' positions ``start + speed (k + f) dt`` at the
+    middle of each physics step (held over RK4's stages) and, last, at the end of the step (the sensors)."""
+    fraction = np.r_[(np.arange(nsub) + 0.5) / nsub, 1.0]
+    return start + speed * (np.asarray(steps)[:, None] + fraction[None, :]) * dt
+
+
+def ring_windows(columns: np.ndarray, profile: np.ndarray, radius: float, start: float, positions: np.ndarray,
+                 chunk: int = 512) -> tuple[np.ndarray, np.ndarray]:
+    """``(span, rest)``: for each row of ``positions`` (the road positions MuJoCo sees under the wheels within a
+    control step, :func:`track_positions`), ``span[i] = (first, last)`` column a ring may touch at any of them,
+    on any corner, and ``rest[i]`` the height ``L`` of each corner's rigid ring at the row's last position
+    (the end of the step).
 
     Pure geometry: at a position ``x`` a rigid ring of ``radius`` over the piecewise-linear road rests on
     its highest vertex ``L = max_j h_j - (R - sqrt(R^2 - (x_j - x)^2))``; the ring (which sinks a little)
-    can touch the vertices within :func:`ring_depth` of ``L`` and the cells beside them.
+    can touch the vertices within :func:`ring_depth` of ``L`` (``start``: the road position under the wheels
+    at t = 0) and the cells beside them.
     """
     grid = columns[1] - columns[0]
     depth = ring_depth(columns, profile, start)
-    fraction = np.r_[(np.arange(nsub) + 0.5) / nsub, 1.0]
-    positions = start + speed * (np.asarray(steps)[:, None] + fraction[None, :]) * dt    # the track's s
+    positions = np.asarray(positions, float)
+    seen = positions.shape[1]
     span = np.empty((len(positions), 2), int)
     rest = np.empty((len(positions), profile.shape[1]))
     reach = int(np.ceil(radius / grid)) + 1
@@ -166,11 +191,84 @@ def ring_windows(columns: np.ndarray, profile: np.ndarray, radius: float, start:
         touch = (lift >= highest - depth).any(axis=2)
         first = np.where(touch, j, len(columns)).min(axis=1) - 1
         last = np.where(touch, j, -1).max(axis=1) + 1
-        n = len(x) // len(fraction)
+        n = len(x) // seen
         span[k0:k0 + n, 0] = np.clip(first, 0, None).reshape(n, -1).min(axis=1)
         span[k0:k0 + n, 1] = np.clip(last, None, len(columns) - 1).reshape(n, -1).max(axis=1)
-        rest[k0:k0 + n] = highest[:, 0].reshape(n, len(fraction), -1)[:, -1]
+        rest[k0:k0 + n] = highest[:, 0].reshape(n, seen, -1)[:, -1]
     return span, rest
+
+
+@dataclass(frozen=True)
+class RollingLattice:
+    """A rolling car's windows by road position: its x is its own, not a prescribed track.
+
+    At every ``h = v dt / (2 nsub)`` along the road (the spacing of RK4's stages on the track ``v t``;
+    the other integrators see a subset), from ``pad`` points before the start to ``pad`` after the end of
+    the run, the columns a ring there may touch and each corner's rigid ring's height
+    (:func:`ring_windows`, one position a row).  A control step's window is the union over the points
+    from the cars' x at its start to their x a control step on (:meth:`window`); while the cars keep
+    within :data:`ROLLING_STRAY` of ``v t`` it is the step's ``track`` span, found beforehand.
+
+    Attributes
+    ----------
+    h : float
+    stride : int
+        Points per control step (``2 nsub``).
+    pad : int
+        Points of :data:`ROLLING_STRAY` and rounding on either side.
+    span : ndarray
+        ``(n, 2)``: the first and last column a ring at each point may touch.
+    rest : ndarray
+        ``(n, n_corners)``: the rigid rings' height there.
+    track : ndarray
+        ``(steps, 2)``: each control step's span for cars anywhere within :data:`ROLLING_STRAY` of ``v t``
+        (the window is sized from it before the run).
+    highest : ndarray
+        ``(steps, n_corners)``: the highest rigid ring within :data:`ROLLING_STRAY` of the track's end of
+        each control step, a bound on the guard's (:meth:`RoadDrive.read`).
+    """
+
+    h: float
+    stride: int
+    pad: int
+    span: np.ndarray
+    rest: np.ndarray
+    track: np.ndarray
+    highest: np.ndarray
+
+    @classmethod
+    def of(cls, columns, profile, radius: float, start: float, speed: float, dt: float, nsub: int,
+           steps: int) -> "RollingLattice":
+        h, stride = speed * dt / (2 * nsub), 2 * nsub
+        pad = int(np.ceil(ROLLING_STRAY / h)) + 2
+        x = start + np.arange(-pad, stride * steps + 1 + pad) * h
+        span, rest = ring_windows(columns, profile, radius, start, x[:, None], chunk=8192)
+        # step k's points run from x = v k dt - pad h (index stride k) to v (k + 1) dt + pad h
+        points = stride * np.arange(steps)[:, None] + np.arange(stride + 1 + 2 * pad)[None, :]
+        track = np.c_[span[points, 0].min(axis=1), span[points, 1].max(axis=1)]
+        ends = points[:, stride:]       # from v (k + 1) dt - pad h on
+        return cls(h, stride, pad, span, rest, track, rest[ends].max(axis=1))
+
+    def on_track(self, x: np.ndarray, v: np.ndarray, k: int, dt: float) -> bool:
+        """Whether the cars at ``x`` (m from their start) with speeds ``v`` keep within :data:`ROLLING_STRAY`
+        of the track over control step ``k`` (its ``track`` span and ``highest`` then hold for them)."""
+        return (float(x.min()) >= (k * self.stride - self.pad + 2) * self.h and
+                float((x + v * dt).max()) <= ((k + 1) * self.stride + self.pad - 2) * self.h)
+
+    def window(self, x: np.ndarray, v: np.ndarray, dt: float) -> tuple[int, int]:
+        """``(first, last)``: the columns the rings of cars at ``x`` with speeds ``v`` may touch within a
+        control step ``dt``, wherever they are."""
+        i0 = max(math.floor(float(x.min()) / self.h) + self.pad - 1, 0)
+        i1 = min(math.ceil(float((x + v * dt).max()) / self.h) + self.pad + 1, len(self.span) - 1)
+        return int(self.span[i0:i1 + 1, 0].min()), int(self.span[i0:i1 + 1, 1].max())
+
+    def heights(self, x: np.ndarray) -> np.ndarray:
+        """``(len(x), n_corners)``: the rigid rings' height at ``x`` (m from the start; linear between
+        points, held beyond them; a non-finite x, a diverged car's, reads the first point)."""
+        u = np.fmin(np.fmax(x * (1.0 / self.h) + self.pad, 0.0), len(self.rest) - 1.000001)
+        i = u.astype(int)
+        w = (u - i)[:, None]
+        return self.rest[i] + w * (self.rest[i + 1] - self.rest[i])
 
 
 @dataclass(frozen=True)
@@ -207,6 +305,8 @@ class RoadDrive:
     models : tuple of CompiledModel
         Ring: the batch's models, whose heightfields hold a window of the road when their
         ``road_window`` is set (:meth:`relay`).
+    surge : tuple of int
+        Rolling ring: the qpos and dof address of the car's ``surge`` slide (its x and speed).
     force, length, acc, tread : ndarray of int
         sensordata addresses of each corner's contact force (z), wheel height (z), wheel
         acceleration (z; contact tier) and tread compression (ring); empty where the tier has none.
@@ -233,6 +333,7 @@ class RoadDrive:
     columns: np.ndarray = field(default_factory=lambda: np.zeros(0))
     radius: float = 0.0
     models: tuple[CompiledModel, ...] = ()
+    surge: tuple[int, ...] = ()
     spans: dict = field(default_factory=dict, repr=False, compare=False)   # (dt, nsub) -> ring_windows
 
     @property
@@ -266,33 +367,83 @@ class RoadDrive:
                                              f"{self.profile[:, j].max():g}] m; the ring tier's heightfield holds "
                                              f"[{self.floor[j]:g}, {top:g}] m", key="road")
 
-    def relay(self, batch, k: int, nsub: int, dt: float) -> float:
+    def relay(self, batch, k: int, nsub: int, dt: float, ids=None) -> float:
         """Ring, windowed: write into every model's heightfields the window of road that control step ``k``
-        can touch (:func:`ring_windows`), centred on it; return the window's offset along the road (m)."""
+        can touch (:func:`ring_windows`), centred on it; return the window's offset along the road (m).
+
+        A still car's windows are found once, for every control step of its track; a rolling car's too,
+        for its cars (the simulations ``ids``) within :data:`ROLLING_STRAY` of ``v t``, and else from its
+        :class:`RollingLattice`, between the cars' x now and a control step on.
+        """
+        if (dt, nsub) not in self.spans:
+            self._prepare(batch, dt, nsub)
+        first = self.spans[dt, nsub]
+        if self.rolling:
+            lattice = self.spans["lattice"]
+            x, v = self._car(batch, ids)
+            self.spans["on track"] = lattice.on_track(x, v, k, dt)
+            j0 = int(first[k]) if self.spans["on track"] else int(self._centred(
+                np.array([lattice.window(x, v, dt)]), self.spans["width"], [k])[0])
+        else:
+            j0 = int(first[k])
+        if self.spans.get("laid") != j0:     # the road moves a cell every few control steps
+            width, rows = self.spans["width"], self.spans["rows"]
+            for data, j, elevation in self.spans["cells"]:
+                data[:] = np.tile((self.profile[j0:j0 + width, j] - self.floor[j]) / elevation, rows)
+            self.spans["laid"] = j0
+            self.spans["shift"] = float(self.columns[j0]) + self.spans["half"]
+        return self.spans["shift"]
+
+    def _prepare(self, batch, dt: float, nsub: int) -> None:
+        """Ring, windowed: every control step's window (its first column) along the car's track, at once."""
         if batch.models is None:      # one simulation: the batch reads the model itself, edits included
             batch.set_models([cm.model for cm in self.models])
         m = self.models[0].model
-        width = int(m.hfield_ncol[self.fields[0]])
-        if (dt, nsub) not in self.spans:   # every control step's window, at once
+        width = self.spans["width"] = int(m.hfield_ncol[self.fields[0]])
+        rows = self.spans["rows"] = int(m.hfield_nrow[self.fields[0]])
+        self.spans["half"] = float(m.hfield_size[self.fields[0]][0])
+        # each model's heightfields (views of its MjModel's hfield_data, written in place) and elevation
+        self.spans["cells"] = [(cm.model.hfield_data[cm.model.hfield_adr[f]:cm.model.hfield_adr[f] + rows * width],
+                                j, cm.model.hfield_size[f][2]) for cm in self.models for j, f in enumerate(self.fields)]
+        steps = len(self.heights) - 1
+        if self.rolling:
+            lattice = self.spans["lattice"] = RollingLattice.of(self.columns, self.profile, self.radius,
+                                                                self.start, self.speed, dt, nsub, steps)
+            span = lattice.track
+        else:
             span, self.spans["rest"] = ring_windows(self.columns, self.profile, self.radius, self.start,
-                                                    self.speed, dt, nsub, np.arange(len(self.heights) - 1))
-            wide = np.flatnonzero(span[:, 1] - span[:, 0] + 1 > width)
-            if wide.size:
-                raise SuspensionSimError(f"the ring's road window holds {width} columns; control step {wide[0]} "
-                                         f"touches {span[wide[0], 1] - span[wide[0], 0] + 1}", key="physics.road_window")
-            first = span[:, 0] - (width - (span[:, 1] - span[:, 0] + 1)) // 2    # the window centred on the span
-            self.spans[dt, nsub] = np.clip(first, 0, len(self.columns) - width)
-            self.spans["deepest"] = self.deepest
-        j0 = int(self.spans[dt, nsub][k])
-        if self.spans.get("laid") != j0:     # the road moves a cell every few control steps
-            rows = int(m.hfield_nrow[self.fields[0]])
-            for cm in self.models:
-                data, size, adr = cm.model.hfield_data, cm.model.hfield_size, cm.model.hfield_adr
-                for j, f in enumerate(self.fields):
-                    window = (self.profile[j0:j0 + width, j] - self.floor[j]) / size[f][2]
-                    data[adr[f]:adr[f] + rows * width] = np.tile(window, rows)
-            self.spans["laid"] = j0
-        return float(self.columns[j0]) + float(m.hfield_size[self.fields[0]][0])
+                                                    track_positions(self.start, self.speed, dt, nsub, np.arange(steps)))
+        self.spans[dt, nsub] = self._centred(span, width, np.arange(steps))
+        self.spans["deepest"] = self.deepest
+
+    def _centred(self, span: np.ndarray, width: int, steps) -> np.ndarray:
+        """The first column of each control step's window of ``width`` columns, centred on its ``span``
+        (:func:`ring_windows`); a span wider than the window is a one-line error."""
+        wide = np.flatnonzero(span[:, 1] - span[:, 0] + 1 > width)
+        if wide.size:
+            stray = (f" (a rolling car strays from v t by more than {ROLLING_STRAY * 1e3:g} mm?)"
+                     if self.rolling else "")
+            raise SuspensionSimError(f"the ring's road window holds {width} columns; control step "
+                                     f"{steps[wide[0]]} touches {span[wide[0], 1] - span[wide[0], 0] + 1}{stray}",
+                                     key="physics.road_window")
+        first = span[:, 0] - (width - (span[:, 1] - span[:, 0] + 1)) // 2
+        return np.clip(first, 0, len(self.columns) - width)
+
+    def _rest(self, k: int) -> np.ndarray:
+        """The rigid rings' height at the end of control step ``k`` (a rolling car's: the highest within
+        :data:`ROLLING_STRAY` of its track, or, off it, its own)."""
+        if not self.rolling:
+            return self.spans["rest"][k]
+        lattice = self.spans["lattice"]
+        return lattice.highest[k] if self.spans["on track"] else lattice.heights(self._car(None)[0])
+
+    def _car(self, batch, ids=None) -> tuple[np.ndarray, np.ndarray]:
+        """A rolling car's x (m, from its start) and speed (m/s) now, in the simulations ``ids`` (all: None)."""
+        if "car" not in self.spans:
+            self.spans["car"] = batch.bind("qpos"), batch.bind("qvel")
+        qpos, qvel = self.spans["car"]
+        rows = slice(None) if ids is None else ids
+        return qpos[rows, self.surge[0]], qvel[rows, self.surge[1]]
 
     def place(self, mocap_pos: np.ndarray, k: int, fraction: float, dt: float, shift: float | None = None) -> None:
         """Put every simulation's roads where they are ``fraction`` of the way through control step ``k``
@@ -315,7 +466,10 @@ class RoadDrive:
         step puts the road back mid-step; ``tests/test_tyres.py``).
         """
         if not self.per_physics_step:
-            self.place(mocap_pos, k, 0.0, dt)
+            shift = self.relay(batch, k, nsub, dt, ids) if self.windowed else None
+            if not self.rolling or self.spans.get("placed", ()) != shift:   # a rolling car's strips move by cells
+                self.place(mocap_pos, k, 0.0, dt, shift)
+                self.spans["placed"] = shift
             batch.step(ids=ids, nstep=nsub, stage=SENSOR_STAGE)
             return
         shift = self.relay(batch, k, nsub, dt) if self.windowed else None
@@ -359,7 +513,10 @@ class RoadDrive:
         force = -sensordata[:, self.force]      # the sensor gives the tyre's force on the road
         if self.tier == "ring" and not self.ramp:
             if self.windowed:   # the ring's bottom, over the equilibrium's (a flat road): how deep it is
-                sunk = self.spans["rest"][k] - (sensordata[:, self.length] + sensordata[:, self.tread])
+                bottom = sensordata[:, self.length] + sensordata[:, self.tread]
+                sunk = self._rest(k) - bottom
+                if self.rolling and self.spans["on track"] and (sunk > self.spans["deepest"]).any():   # a bound: now the cars' own
+                    sunk = self.spans["lattice"].heights(self._car(None)[0]) - bottom
                 if (sunk > self.spans["deepest"]).any():
                     raise SuspensionSimError(f"a ring sank {sunk.max() * 1e3:.3g} mm into the road at control step "
                                              f"{k}, deeper than its road window allows for ({self.spans['deepest'] * 1e3:.3g}"
@@ -398,8 +555,10 @@ def drive(models: list[CompiledModel], heights: np.ndarray, road=None) -> RoadDr
         fields = tuple(mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_HFIELD, n) for n in names("road"))
         columns, start, speed, profile = ring_road(first.options, road)   # every corner's strip: these columns
         radius = float(m.geom_size[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, names("tyre")[0]), 0])
+        surge = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "surge")
         ring = dict(fields=fields, profile=profile, floor=np.minimum(profile.min(axis=0), 0.0), columns=columns,
-                    radius=radius, models=tuple(models))
+                    radius=radius, models=tuple(models),
+                    surge=(int(m.jnt_qposadr[surge]), int(m.jnt_dofadr[surge])) if surge >= 0 else ())
     elif tier == "contact":
         acc = np.array([adr(n, 2) for n in names("wheel_acc")])
         virtual = np.array([[cm.model.pair_solimp[cm.model.pair(n).id, 0] * wheel_masses(cm.name, cm.values)[c]

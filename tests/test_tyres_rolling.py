@@ -3,13 +3,14 @@ friction; against the stationary ring tier, the point tier and a rigid ring's ge
 from __future__ import annotations
 
 import tomllib
+from dataclasses import replace
 from pathlib import Path
 
 import mujoco
 import numpy as np
 import pytest
 
-from test_tyres import SMOOTH, obstacle, rigid_ring_centre
+from test_tyres import SMOOTH, obstacle, rigid_ring_centre, window_runs
 from suspension_sim import metrics
 from suspension_sim import model as mj
 from suspension_sim.cli import main
@@ -333,3 +334,117 @@ def test_a_campaign_sweeps_the_rolling_ring(tmp_path):
         assert np.isfinite(cost[point, "True"]) and cost[point, "True"] != cost[point, "False"]
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
     assert set(summary["thesis_quarter_h2gc_20"]["by_tyre"]) == {"ring", "ring rolling"}
+
+
+# ---------------------------------------------------------------- the rolling ring's road window (the default)
+
+def rolling_window_runs(model: str, controller: str, road: str, uncertainty: str = ""):
+    """test_tyres.py's window_runs with the car rolling: a window of the road in each heightfield (the default)
+    and the whole road; ``uncertainty`` (a [model.uncertainty] line) makes it a batch of several cars."""
+    window, _ = window_runs(model, controller, road)
+    s = window.scenario
+    if uncertainty:
+        text = SMOOTH.format(model=model, tyre="ring", controller=REPO / "controllers" / controller)
+        box = parse_scenario(tomllib.loads(text.replace("[physics]", f"[model.uncertainty]\n{uncertainty}\n"
+                                                                      "[physics]"))).uncertainty
+        s = replace(s, uncertainty=box)
+    s = replace(s, physics=replace(s.physics, rolling=True))
+    whole = lambda name, values, physics: mj.compile_model(name, values, replace(physics, road_window=None))
+    points = scenario_points(s)
+    return build_run(s, points), build_run(s, points, compiler=whole)
+
+
+CLEAT = 'kind = "cleat"\nheight = 0.03\nlength = 0.1\nspeed = 10.0\ntime = 0.2'
+POTHOLE = 'kind = "pothole"\ndepth = 0.03\nlength = 0.1\nspeed = 10.0\ntime = 0.2'
+
+
+@pytest.mark.parametrize("road", [CLEAT, POTHOLE, 'kind = "iso8608"\nclass = "C"\nspeed = 20.0\nduration = 1.5'])
+def test_the_rolling_rings_road_window_runs_as_the_whole_road(road):
+    """Each still strip holds only the cells its ring can touch within a control step, its mocap body moved by
+    whole cells once a control step (11-14 columns here instead of 951-1701): the same trajectories as the
+    whole road to 1e-11 (states) and 1e-9 (tyre forces) over a 3 cm cleat and pothole (measured <= 3.3e-12 and
+    6.5e-11: the window's positions round differently), and to 1e-6 over a rough road that starts 11 mm high
+    (measured 2e-11 quarter, 1.8e-8 full car: that rounding grown through the rings' lift-offs and landings,
+    as on the stationary ring's window)."""
+    for model, controller in (("thesis-quarter", "thesis_quarter_h2gc_20.json"),
+                              ("thesis-full", "thesis_full_h2gc_50.json")):
+        window, whole = rolling_window_runs(model, controller, road)
+        cm = window.models[0]
+        assert cm.options.rolling and cm.model.hfield_ncol.max() <= 14
+        assert whole.models[0].options.road_window is None and whole.models[0].model.hfield_ncol.min() > 900
+        a, b = window.simulate(), whole.simulate()
+        assert all(st.ok for st in a.status + b.status)
+        rough = "iso8608" in road
+        assert np.abs(a.x - b.x).max() <= (1e-6 if rough else 1e-11) * np.abs(b.x).max()
+        assert np.abs(a.tyre_force - b.tyre_force).max() <= (1e-6 if rough else 1e-9) * np.abs(b.tyre_force).max()
+        np.testing.assert_array_equal(a.qpos[:, :, 0] != 0.0, b.qpos[:, :, 0] != 0.0)   # both cars rolled
+
+
+def test_a_batch_of_rolling_cars_shares_a_window_and_runs_as_the_whole_road():
+    """Five cars (nominal and the vertices of M_c +- 20%, M_s +- 20%) in one batch: one window for all of
+    them (their x differ by 0.2 um), the same trajectories as on the whole road (measured 4.7e-12)."""
+    window, whole = rolling_window_runs("thesis-quarter", "thesis_quarter_h2gc_20.json", CLEAT,
+                                        "M_c = 0.2\nM_s = 0.2")
+    assert len(window.models) == 5
+    a, b = window.simulate(), whole.simulate()
+    assert all(st.ok for st in a.status + b.status)
+    assert np.abs(a.x - b.x).max() <= 1e-11 * np.abs(b.x).max()
+    x = a.qpos[:, :, 0]
+    assert 0.0 < np.abs(x - x[0]).max() < 1e-5       # the cars' own x: apart, by far less than a cell
+
+
+def test_a_rolling_car_off_its_track_gets_its_window_from_its_own_x(monkeypatch):
+    """Were the cars to stray more than ROLLING_STRAY from v t, each control step's window comes from their
+    own x and speed (RollingLattice.window) and the guard's rigid rings from their own x: forced here on
+    every step, the run is still the whole road's (measured 1.1e-12, as on the track)."""
+    from suspension_sim import tyres
+    window, whole = rolling_window_runs("thesis-quarter", "thesis_quarter_h2gc_20.json", CLEAT)
+    calls = []
+    monkeypatch.setattr(tyres.RollingLattice, "on_track", lambda self, *a: calls.append(1) and False)
+    a, b = window.simulate(), whole.simulate()
+    assert len(calls) == len(a.t) - 1
+    assert all(st.ok for st in a.status)
+    assert np.abs(a.x - b.x).max() <= 1e-11 * np.abs(b.x).max()
+
+
+def test_the_rolling_lattice_holds_what_a_car_near_its_track_touches():
+    """RollingLattice against ring_windows at the cars' own positions (every RK4 stage of a control step),
+    over a 2 cm cleat: for cars anywhere within ROLLING_STRAY of v t the step's track span holds their span
+    and its highest rigid ring bounds theirs (to the lattice's h^2 / 8R, a rigid ring's rise between two
+    points); window() holds their span wherever they are; heights() is ring_windows' rest at a point and
+    linear between points."""
+    from suspension_sim import tyres
+    columns = np.arange(601) * 0.02 - 6.0
+    profile = obstacle(columns + 2.0, "cleat")[:, None] * [1.0, 0.5]    # the cleat 2 m on, two corners
+    radius, start, speed, dt, nsub, steps = 0.25, -4.0, 10.0, 1e-3, 5, 400
+    lattice = tyres.RollingLattice.of(columns, profile, radius, start, speed, dt, nsub, steps)
+    stages = np.arange(2 * nsub + 1) / (2 * nsub)
+    v = np.array([speed])
+    for k in range(160, 240, 3):          # the rings over the cleat
+        for stray in (-0.9 * tyres.ROLLING_STRAY, -0.37e-3, 0.0, 0.61e-3, 0.9 * tyres.ROLLING_STRAY):
+            x = np.array([speed * k * dt + stray])
+            span, rest = tyres.ring_windows(columns, profile, radius, start,
+                                            start + x[:, None] + speed * stages[None, :] * dt)
+            assert lattice.on_track(x, v, k, dt)
+            assert lattice.track[k, 0] <= span[0, 0] and span[0, 1] <= lattice.track[k, 1]
+            assert (rest[0] <= lattice.highest[k] + lattice.h ** 2 / (8 * radius)).all()
+            first, last = lattice.window(x, v, dt)
+            assert first <= span[0, 0] and span[0, 1] <= last
+    assert lattice.highest[160:240, 0].max() == pytest.approx(0.02) and lattice.highest[:100].max() == 0.0
+    assert not lattice.on_track(np.array([speed * 100 * dt + 3 * tyres.ROLLING_STRAY]), v, 100, dt)
+    i = 1234 * 2 + 7
+    x_i = (i - lattice.pad) * lattice.h
+    rigid = tyres.ring_windows(columns, profile, radius, start, np.array([[start + x_i]]))[1][0]
+    np.testing.assert_allclose(lattice.rest[i], rigid, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(lattice.heights(np.array([x_i]))[0], lattice.rest[i], rtol=0, atol=1e-15)
+    between = lattice.heights(np.array([x_i + 0.25 * lattice.h]))[0]
+    np.testing.assert_allclose(between, 0.75 * lattice.rest[i] + 0.25 * lattice.rest[i + 1], rtol=0, atol=1e-15)
+
+
+def test_a_rolling_ring_deeper_than_its_window_allows_for_is_a_one_line_error(monkeypatch):
+    from suspension_sim import tyres
+    window, _ = rolling_window_runs("thesis-quarter", "thesis_quarter_h2gc_20.json", CLEAT)
+    monkeypatch.setattr(tyres, "RING_DEPTH", 1.9e-3)    # allows for less than nothing: the guard must trip
+    with pytest.raises(mj.SuspensionSimError, match="deeper than its road window allows for") as info:
+        window.simulate()
+    assert info.value.key == "physics.road_window"
