@@ -288,6 +288,11 @@ def _tyre(name: str, v: Mapping[str, float]) -> tuple[float, float]:
     return (v["k_us"], v["B_us"]) if name == "quanser-bench" else (v["K_p"], 0.0)
 
 
+def tyre_stiffness(name: str, v: Mapping[str, float]) -> float:
+    """The tyre's stiffness (N/m; every corner's): the ring's contacts are :data:`RING_STIFFNESS` times it."""
+    return _tyre(name, v)[0]
+
+
 def _gains(name: str, v: Mapping[str, float]) -> list[float]:
     """Efficiency of each plant actuator (its strut's gain)."""
     acts = get_model(name).actuators

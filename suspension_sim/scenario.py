@@ -70,7 +70,7 @@ from .plants import get_model, nominal_values
 from .road import Road, WheelGeometry, parse_road
 from .runner import LoopSettings, Trajectories, run_batch, substeps
 from .timestep import StepChoice, choose, default_step, ladder_step
-from .tyres import run_physics
+from .tyres import ring_contacts, ring_mode, run_physics
 from .uncertainty import Polytope, polytope
 
 CONTROLLERS = tuple(CONTROLLER_KINDS)
@@ -361,13 +361,23 @@ def physics_step_for(s: Scenario, points: Sequence[tuple[str, Mapping[str, float
     if not s.automatic_step:
         return StepChoice(s.physics.timestep, "scenario")
     p = s.physics
+    contact = _reraise(s.file, lambda: _ring_contact(s, points), "physics") if p.tyre == "ring" else None
     step = _reraise(s.file, lambda: choose(s.model, points, p.integrator, p.passive, p.actuator_lag,
-                                           s.loop.control_step, p.tyre), "physics.timestep")
+                                           s.loop.control_step, p.tyre, contact), "physics.timestep")
     if step.step < MIN_TIMESTEP:
         raise SuspensionSimError(f"the point {step.point} has a mode at {step.fastest:.4g} rad/s: a stable step "
                                  f"would be {step.step:.3g} s, below {MIN_TIMESTEP:g} s", file=s.file,
                                  key="physics.timestep")
     return step
+
+
+def _ring_contact(s: Scenario, points: Sequence[tuple[str, Mapping[str, float]]]) -> tuple[float, float]:
+    """The stiffest ring contact mode ``(w2, c)`` of the batch: as many contacts as its road admits at once
+    (at the default step), on the stiffest point's tyre (:func:`~suspension_sim.timestep.contact_step`)."""
+    physics = replace(s.physics, timestep=ladder_step(s.loop.control_step, default_step(
+        s.model, s.physics.integrator, s.physics.tyre)))
+    n = ring_contacts(physics, s.road, s.loop.duration, s.model)
+    return max((ring_mode(s.model, values, n) for _, values in points), key=lambda mode: mode[0])
 
 
 def check_size(s: Scenario, first: CompiledModel | None, simulations: int) -> None:

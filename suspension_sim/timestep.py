@@ -37,6 +37,27 @@ it diverges at 1 and 0.5 ms and is 1.5e-4 off at 0.2 ms.  A margin of 2
 fastest mode is at most 128 rad/s, ``|λ| h = 0.13`` at 1 ms, so the margin
 leaves them at the default.
 
+The **ring tyre's contact** is stiffer than the plant: ``n`` contacts at once
+on a ring of mass ``m_t``, each of stiffness ``K_c`` and damping ``B_c``, are
+the oscillator ``x'' + c x' + w2 x = 0`` with ``w2 = n K_c / m_t``,
+``c = n B_c / m_t`` (:func:`suspension_sim.tyres.ring_mode`; ``n`` is the most
+its road admits at once, :func:`suspension_sim.tyres.ring_contacts`).  Every
+integrator takes MuJoCo's constraint forces explicitly (the implicit ones
+differentiate only passive and actuator forces), so its step is chosen for
+stability alone, without the margin (the contact's own motion is no
+metric), by :func:`contact_step`: RK4, the edge of its region along each
+root's ray; Euler, implicit and implicitfast, MuJoCo's semi-implicit Euler
+(``v += h a``, then ``x += h v``), whose map on the oscillator has trace
+``2 - c h - w2 h²`` and determinant ``1 - c h``, stable (Jury) iff
+``w2 h² + 2 c h < 4``.  Measured (``tests/test_timestep.py``): on an ISO
+class B road at 20 m/s (its start 6-7 mm high, where the rings start that
+deep: 16 contacts admitted on the quarter car, 18 on the full car)
+implicitfast at 0.2 ms diverges; the rule gives 1/9 and 1/10 ms on the
+ladder, where both run (sufficient, not tight: the quarter car also ran at
+1/8 and 1/6 ms); RK4's edge there is past 0.2 ms, which it keeps.  A ring
+that starts 2 cm deep (a step under it at t = 0: 24 contacts) gets 1/6 ms
+under RK4 too.
+
 Bump stops (MuJoCo soft limits, ``solref`` 0.02 s: about 50 rad/s) and
 tyre lift-off (no tyre force) are not stiffer than the plant.  A log
 records the step and why (:meth:`StepChoice.to_json`); ``replay`` pins the
@@ -81,6 +102,8 @@ class StepChoice:
         ``|λ|`` (rad/s) of the batch's fastest open-loop mode (automatic only; else nan).
     point : str
         The simulation it belongs to.
+    contact : float
+        ``sqrt(w2)`` (rad/s) of the ring tyre's contact mode, where it bounds the step (else nan).
     """
 
     step: float
@@ -88,6 +111,7 @@ class StepChoice:
     default: float = math.nan
     fastest: float = math.nan
     point: str = ""
+    contact: float = math.nan
 
     @property
     def reduced(self) -> bool:
@@ -100,6 +124,10 @@ class StepChoice:
             return f"{ms} (physics.timestep, set by the scenario)"
         if self.source == "log":
             return f"{ms} (the logged step, pinned)"
+        if self.reduced and not math.isnan(self.contact):
+            return (f"{ms} (automatic: reduced from the default {self.default * 1e3:g} ms: the ring tyre's contact "
+                    f"mode, {self.contact:.4g} rad/s with as many contacts as its road admits at once, must be "
+                    f"stable under the integrator)")
         why = (f"reduced from the default {self.default * 1e3:g} ms: the fastest mode, {self.fastest:.4g} rad/s "
                f"at {self.point}, needs {MARGIN:g} x |lambda| h inside the integrator's stability region"
                if self.reduced else
@@ -108,8 +136,11 @@ class StepChoice:
         return f"{ms} (automatic: {why})"
 
     def to_json(self) -> dict:
-        return {"step": self.step, "source": self.source, "default": self.default, "fastest": self.fastest,
-                "point": self.point, "margin": MARGIN, "reason": self.describe()}
+        out = {"step": self.step, "source": self.source, "default": self.default, "fastest": self.fastest,
+               "point": self.point, "margin": MARGIN, "reason": self.describe()}
+        if not math.isnan(self.contact):
+            out["contact"] = self.contact
+        return out
 
 
 def default_step(model: str, integrator: str, tyre: str = "point") -> float:
@@ -153,15 +184,31 @@ def stable_step(lam: complex, integrator: str) -> float:
         return math.inf
     if integrator != "RK4":
         return 2.0 / (MARGIN * r)
-    z = _RK4_GRID * (lam / r)
+    return _rk4_edge(lam) / (MARGIN * r)
+
+
+def _rk4_edge(lam: complex) -> float:
+    """The first ``|z|`` along ``λ``'s ray where RK4's ``|R(z)|`` exceeds ``max(1, |e^z|)``."""
+    z = _RK4_GRID * (lam / abs(lam))
     bad = np.abs(rk4_amplification(z)) > np.maximum(1.0, np.abs(np.exp(z))) * (1 + 1e-12)
-    limit = _RK4_GRID[np.argmax(bad)] if bad.any() else _RK4_GRID[-1]
-    return float(limit) / (MARGIN * r)
+    return float(_RK4_GRID[np.argmax(bad)] if bad.any() else _RK4_GRID[-1])
+
+
+def contact_step(w2: float, c: float, integrator: str) -> float:
+    """The largest step (s) at which MuJoCo keeps a contact mode ``x'' + c x' + w2 x = 0`` stable (its force
+    explicit in every integrator): RK4, the edge of its region along each root's ray; the others, the
+    semi-implicit Euler's ``w2 h² + 2 c h < 4`` (see the module docstring).  No accuracy margin."""
+    if integrator == "RK4":
+        roots = np.roots([1.0, c, w2]).astype(complex)
+        return min(_rk4_edge(complex(lam)) / abs(lam) for lam in roots)
+    return (math.sqrt(c * c + 4.0 * w2) - c) / w2
 
 
 def choose(model: str, points: Sequence[tuple[str, Mapping[str, float]]], integrator: str, passive: bool,
-           lag: float | None, control_step: float, tyre: str = "point") -> StepChoice:
+           lag: float | None, control_step: float, tyre: str = "point",
+           contact: tuple[float, float] | None = None) -> StepChoice:
     """The automatic step of a batch of ``points`` (``(label, values)``): see the module docstring.
+    ``contact``: the ring tyre's contact mode ``(w2, c)``, the stiffest of the batch (:func:`contact_step`).
 
     Raises
     ------
@@ -177,9 +224,11 @@ def choose(model: str, points: Sequence[tuple[str, Mapping[str, float]]], integr
             h = stable_step(complex(lam), integrator)
             if h < limit or (math.isinf(limit) and abs(lam) > fastest):
                 limit, fastest, where = h, float(abs(lam)), label
-    step = ladder_step(control_step, min(default, limit))
+    ring = contact_step(*contact, integrator) if contact is not None else math.inf
+    step = ladder_step(control_step, min(default, limit, ring))
     if control_step / step > MAX_SUBSTEPS * (1 + 1e-9):
         raise SuspensionSimError(f"the point {where} has a mode at {fastest:.4g} rad/s: a stable step would "
                                  f"be {step:.3g} s, more than {MAX_SUBSTEPS} physics steps per control step; "
                                  f"set it explicitly if that is meant", key="physics.timestep")
-    return StepChoice(step, "automatic", default, fastest, where)
+    return StepChoice(step, "automatic", default, fastest, where,
+                      math.sqrt(contact[0]) if ring < min(default, limit) else math.nan)

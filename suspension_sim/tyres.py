@@ -54,8 +54,8 @@ import numpy as np
 
 from . import budget
 from .errors import SuspensionSimError
-from .model import (LAYOUTS, CompiledModel, PhysicsOptions, _n, model_file, road_length_columns,
-                    set_road_profile, wheel_masses)
+from .model import (LAYOUTS, RING_DAMPING, RING_ON_PLATE, RING_STIFFNESS, CompiledModel, PhysicsOptions, _n,
+                    model_file, road_length_columns, set_road_profile, tyre_stiffness as stiffness, wheel_masses)
 
 # MuJoCo computes sensors at the start of a step (RK4's later stages skip them), but a point tyre's
 # actuator force is the one of RK4's last stage, an estimate of the end state: the contact sensors are read
@@ -133,6 +133,37 @@ def ring_radius(model: str) -> float:
     """The radius (m) of ``model``'s ring (its ``*_ring.xml``; the same at every corner)."""
     spec = mujoco.MjSpec.from_file(str(model_file(model, "ring", scene=False)))
     return float(spec.geom(_n("tyre", LAYOUTS[model].corners[0])).size[0])
+
+
+def ring_contacts(physics: PhysicsOptions, road, duration: float, model: str) -> int:
+    """The most contacts one of ``model``'s rings has at once in a run over ``road``, for the physics step's
+    stability (:func:`~suspension_sim.timestep.contact_step`): :func:`contacts_at` the deepest a run lets a
+    ring go, its window's guard's, ``RING_DEPTH - 2 mm`` plus the road's height under the wheels at t = 0
+    (where the rings start from a flat road's equilibrium; :attr:`RoadDrive.deepest`).  The bench's ring, a
+    sphere on its plate, has one."""
+    if model == "quanser-bench":
+        return 1
+    columns, start, _, profile = ring_road(run_physics(physics, road, duration, model), road)
+    return contacts_at(ring_depth(columns, profile, start) - 2e-3, ring_radius(model), physics.road_grid)
+
+
+def contacts_at(depth: float, radius: float, grid: float) -> int:
+    """The most contacts of a ring ``depth`` m deep in a flat heightfield road of ``grid`` m cells, wherever it
+    is along them: its chord ``2 sqrt(depth (2 R - depth))`` spans at most ``floor(chord / grid) + 1`` vertices,
+    so ``+ 1`` cells, each two triangular prisms, each one contact at most (``tests/test_tyres.py``)."""
+    chord = 2.0 * math.sqrt(max(depth, 0.0) * (2.0 * radius - depth))
+    return 2 * (math.floor(chord / grid) + 2)
+
+
+def ring_mode(model: str, values, contacts: int) -> tuple[float, float]:
+    """``(w2, c)``: the contact mode ``x'' + c x' + w2 x = 0`` of ``model``'s ring (``values``: its parameters)
+    on ``contacts`` contacts at once, each of stiffness ``K_c = RING_STIFFNESS K_p`` and damping
+    ``RING_DAMPING`` of critical on the ring's mass ``m_t`` (:func:`~suspension_sim.model.build_spec`):
+    ``w2 = n K_c / m_t``, ``c = n 2 RING_DAMPING sqrt(K_c / m_t)``, so its damping ratio grows as ``sqrt(n)``."""
+    spec = mujoco.MjSpec.from_file(str(model_file(model, "ring", scene=False)))
+    m_t = float(spec.body(_n("tread", LAYOUTS[model].corners[0])).mass)
+    k_c = RING_STIFFNESS * stiffness(model, values) * (RING_ON_PLATE if model == "quanser-bench" else 1.0)
+    return contacts * k_c / m_t, contacts * 2.0 * RING_DAMPING * float(np.sqrt(k_c / m_t))
 
 
 def ring_road(physics: PhysicsOptions, road) -> tuple[np.ndarray, float, float, np.ndarray]:

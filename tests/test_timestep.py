@@ -157,8 +157,11 @@ def test_a_scenarios_own_step_is_honoured_as_is():
 
 @pytest.mark.parametrize("physics", [{"integrator": "Euler"}, {"tyre": "contact"}, {"tyre": "ring", "speed": 10.0}])
 def test_other_integrators_and_tyre_tiers_keep_their_old_step(physics):
+    """(The ring on a road that starts flat: its contact admits 12 contacts, stable past 0.2 ms under RK4;
+    test_the_ring_under_implicitfast_gets_a_step_its_contact_is_stable_at has one that does not.)"""
     data = passive_quarter(1.0, duration=0.05)
     data["physics"] = physics
+    data["road"]["time"] = 0.01
     s = parse_scenario(data)
     assert s.physics.timestep == physics_step_for(s, scenario_points(s)).step == timestep.OTHER_STEP == 2e-4
 
@@ -258,3 +261,80 @@ def test_a_campaign_worst_log_runs_at_its_batchs_step():
     nominal = next(i for i, p in enumerate(j.points) if p.kind == "nominal")
     data = cp.point_scenario(c, j, nominal)
     assert data["physics"]["timestep"] == pytest.approx(1e-3 / 19) == j.build().step.step
+
+
+# ---------------------------------------------------------------- the ring tyre's contact
+
+def _semi_implicit_euler_radius(w2: float, c: float, h: float) -> float:
+    """Spectral radius of MuJoCo's Euler step (v += h a, then x += h v) on x'' + c x' + w2 x = 0, built by
+    stepping the two unit states."""
+    def step(x, v):
+        v = v + h * (-w2 * x - c * v)
+        return x + h * v, v
+    M = np.array([step(1.0, 0.0), step(0.0, 1.0)]).T
+    return float(np.max(np.abs(np.linalg.eigvals(M))))
+
+
+@pytest.mark.parametrize("n", [1, 4, 16, 40])
+def test_the_contact_step_is_the_integrators_stability_edge(n):
+    """timestep.contact_step for a ring on n contacts (K_c = 100 K_p, 2 kg, 0.1 of critical each: the
+    damping ratio 0.1 sqrt(n)): the semi-implicit Euler's map is stable just below it and not just above;
+    RK4's amplification (stage by stage) is within 1 just below it on both roots, past 1 just above."""
+    k_c, m_t = 100 * nominal_values("thesis-quarter")["K_p"], 2.0
+    w2, c = n * k_c / m_t, n * 0.2 * math.sqrt(k_c / m_t)
+    h = timestep.contact_step(w2, c, "implicitfast")
+    assert h == timestep.contact_step(w2, c, "Euler") == timestep.contact_step(w2, c, "implicit")
+    assert _semi_implicit_euler_radius(w2, c, h * (1 - 1e-6)) <= 1.0 + 1e-12
+    assert _semi_implicit_euler_radius(w2, c, h * (1 + 1e-3)) > 1.0
+    h = timestep.contact_step(w2, c, "RK4")
+    roots = np.roots([1.0, c, w2]).astype(complex)
+    assert max(abs(_rk4_step(lam, h * (1 - 1e-3))) for lam in roots) <= 1.0
+    assert max(abs(_rk4_step(lam, h * (1 + 1e-3))) for lam in roots) > 1.0
+
+
+def rough_ring(model: str, integrator: str, timestep_: float | None = None) -> dict:
+    """The model on the ring tyre over an ISO 8608 class B road at 20 m/s for 1.5 s, its H2 gain, 1 ms control."""
+    controller = {"thesis-quarter": "thesis_quarter_h2gc_20.json", "thesis-full": "thesis_full_h2gc_50.json"}[model]
+    physics = {"tyre": "ring", "integrator": integrator}
+    if timestep_ is not None:
+        physics["timestep"] = timestep_
+    return {"model": {"name": model}, "physics": physics,
+            "road": {"kind": "iso8608", "class": "B", "speed": 20.0, "duration": 1.5},
+            "controller": {"kind": "artifact", "path": str(folder("controllers") / controller)},
+            "timing": {"control_step": 1e-3, "duration": 1.5}}
+
+
+@pytest.mark.parametrize("model,contacts,n", [("thesis-quarter", 16, 9), ("thesis-full", 18, 10)])
+def test_the_ring_under_implicitfast_gets_a_step_its_contact_is_stable_at(model, contacts, n):
+    """Issue #17: the ring under implicitfast at 0.2 ms diverges on an ISO class B road at 20 m/s (here the
+    window's guard stops it: the road starts 6-7 mm high, and the rings that deep in it).  The automatic
+    step counts the contacts the run admits (tyres.ring_contacts: 16 and 18, the rings 9.7 and 10.9 mm deep
+    at most) and takes the semi-implicit Euler's edge for them: 1/9 and 1/10 ms on the ladder, where the
+    runs are ok.  (The rule is sufficient, not tight: on the quarter car 1/8 and 1/6 ms also ran,
+    measured.)  RK4 keeps 0.2 ms: its edge for the same contacts is past it."""
+    from suspension_sim import tyres
+    s = parse_scenario(rough_ring(model, "implicitfast"))
+    assert tyres.ring_contacts(s.physics, s.road, s.loop.duration, model) == contacts
+    run = build_run(s)
+    assert run.step.step == pytest.approx(1e-3 / n, rel=1e-12) and run.step.reduced
+    assert not math.isnan(run.step.contact) and "contact mode" in run.step.describe()
+    assert run.step.to_json()["contact"] == run.step.contact
+    assert all(st.ok for st in run.simulate().status)
+    with pytest.raises(SuspensionSimError, match="deeper than its road window allows for") as info:
+        build_run(parse_scenario(rough_ring(model, "implicitfast", 2e-4))).simulate()
+    assert info.value.key == "physics.road_window"
+    rk4 = physics_step_for(parse_scenario(rough_ring(model, "RK4")), [("nominal", s.nominal)])
+    assert rk4.step == 2e-4 and math.isnan(rk4.contact) and not rk4.reduced
+
+
+def test_a_ring_that_starts_deep_in_a_step_gets_a_shorter_step_under_rk4_too():
+    """A 2 cm step at t = 0 is under the ring's front half from the start: the run admits the ring 24 mm deep,
+    24 contacts, whose mode (13.7e3 rad/s, damping 0.49 of critical) RK4 keeps stable up to 0.19 ms:
+    1/6 ms on the ladder."""
+    from suspension_sim import tyres
+    data = passive_quarter(1.0, duration=0.05)
+    data["physics"] = {"tyre": "ring", "speed": 10.0}
+    s = parse_scenario(data)
+    assert tyres.ring_contacts(s.physics, s.road, s.loop.duration, s.model) == 24
+    step = physics_step_for(s, scenario_points(s))
+    assert step.step == pytest.approx(1e-3 / 6, rel=1e-12) and step.contact == pytest.approx(13677.7, rel=1e-5)

@@ -547,3 +547,24 @@ def test_a_ring_deeper_than_its_window_allows_for_is_a_one_line_error(monkeypatc
     with pytest.raises(SuspensionSimError, match="deeper than its road window allows for") as info:
         window.simulate()
     assert info.value.key == "physics.road_window"
+
+
+@pytest.mark.parametrize("raise_by", [0.5e-3, 2e-3, 4e-3, 11e-3, 25e-3])
+def test_a_deep_ring_has_at_most_the_contacts_its_chord_spans(raise_by):
+    """tyres.contacts_at, the count the physics step's stability rule takes (timestep.contact_step), against
+    MuJoCo: the quarter car's ring with its flat road raised by 0.5-25 mm, at 8 positions along a cell:
+    never more contacts than two per cell its chord spans, and at most two fewer (measured 16 with the ring
+    11 mm deep, the rule's 18)."""
+    from suspension_sim import tyres
+    cm = mj.compile_model("thesis-quarter", options=mj.PhysicsOptions(tyre="ring", timestep=2e-4, road_length=4.0))
+    m, d = cm.model, mujoco.MjData(cm.model)
+    radius = float(m.geom_size[m.geom("tyre").id, 0])
+    counts, bound = [], []
+    for x in np.arange(8) * 0.02 / 8:
+        mj.reset_to_equilibrium(cm, d)
+        d.mocap_pos[cm.road_mocap[0]] = cm.road_base[0] + [-x, 0.0, raise_by]
+        mujoco.mj_forward(m, d)
+        counts.append(d.ncon)
+        bound.append(tyres.contacts_at(float(-d.contact.dist[:d.ncon].min()), radius, 0.02))
+    assert all(n <= b for n, b in zip(counts, bound))
+    assert max(counts) >= max(bound) - 2
