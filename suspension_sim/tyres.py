@@ -151,7 +151,8 @@ def contacts_at(depth: float, radius: float, grid: float) -> int:
     """The most contacts of a ring ``depth`` m deep in a flat heightfield road of ``grid`` m cells, wherever it
     is along them: its chord ``2 sqrt(depth (2 R - depth))`` spans at most ``floor(chord / grid) + 1`` vertices,
     so ``+ 1`` cells, each two triangular prisms, each one contact at most (``tests/test_tyres.py``)."""
-    chord = 2.0 * math.sqrt(max(depth, 0.0) * (2.0 * radius - depth))
+    depth = min(max(depth, 0.0), radius)     # deeper than its radius, its chord is its diameter
+    chord = 2.0 * math.sqrt(depth * (2.0 * radius - depth))
     return 2 * (math.floor(chord / grid) + 2)
 
 
