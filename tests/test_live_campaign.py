@@ -137,9 +137,8 @@ def test_a_client_receives_the_running_batches_signals_equal_to_the_campaigns_ro
             np.testing.assert_allclose(got, logged[n], rtol=REPRODUCE_RTOL, atol=REPRODUCE_ATOL, err_msg=n)
 
 
-def test_without_signals_or_without_live_nothing_is_added(tmp_path):
-    """``--no-live-signals``: the rows and events only (two channels); no ``--live``: the campaign gets the
-    progress callback it was given and the plain job runner, and no server starts."""
+def test_no_live_signals_streams_the_rows_and_events_only(tmp_path):
+    """``--no-live-signals``: two channels, the rows and the events."""
     path = _campaign(tmp_path, [H2GC], 0.05, "uncertainty = {M_s = 0.2}")
     proc = _start(path, tmp_path / "out", "--workers", "1", "--no-live-signals")
     subs, received, _ = asyncio.run(_receive(proc.url(), topics_expected=2))
@@ -147,11 +146,46 @@ def test_without_signals_or_without_live_nothing_is_added(tmp_path):
     assert sorted(c["topic"] for c in subs.values()) == ["/campaign/events", "/campaign/simulations"]
     assert len([1 for topic, _, _ in received if topic == "/campaign/simulations"]) == 3
 
+def test_without_live_the_campaign_gets_its_own_callback_and_runner_and_no_server(tmp_path, monkeypatch):
+    def no_server(*args, **kwargs):
+        raise AssertionError("a server was started without --live")
+    monkeypatch.setattr(live, "LiveServer", no_server)
+
     def inner(done, total, elapsed):
         pass
-    args = SimpleNamespace(live=False, port=1, live_signals=True, scheduler=None)   # port 1: would not bind
+    args = SimpleNamespace(live=False, port=0, live_signals=True, scheduler=None)
     with live.campaign_stream(args, None, tmp_path / "results.csv", inner) as (progress, runner):
-        assert progress is inner and runner is run_job
+        assert progress is inner and runner is run_job   # run_job without ``watch``: the runner gets no hook
+
+
+def test_a_batch_streams_its_first_points_packed_as_the_schema_says(tmp_path):
+    """The worker's side alone, in this process: a batch of 71 points sends its first LIVE_SIMULATIONS,
+    every tick once; decoded with the advertised schema, their values are the results rows'."""
+    from multiprocessing import Pipe
+    from suspension_sim.campaign import jobs, load_campaign
+    c = load_campaign(_campaign(tmp_path, [H2GC], 0.02, "uncertainty = {M_s = 0.2}\nvertices = false\n"
+                                                        "interior = 70"))
+    numbers, fields, simulations = live.campaign_layout(c)
+    assert len(simulations) == live.LIVE_SIMULATIONS == 64
+    (job,) = jobs(c)
+    assert len(job.points) == 71 and numbers == {job.batch: 1}
+    parent, child = Pipe()
+    sent = []
+    rows = run_job(job, watch=lambda r: live.BatchSignals(job, r, child, fields))
+    while parent.poll():
+        sent.append(parent.recv())
+    pid, key, controller, dt, size = sent[0]
+    assert pid == os.getpid() and key == job.batch and controller == job.controller and dt == 1e-3
+    cls = _message_class(live.campaign_signals_schema(list(fields), simulations), live.CAMPAIGN_SIGNALS_MESSAGE)
+    ticks = []
+    for lo, blob in sent[1:]:
+        assert lo == len(ticks) and len(blob) % size == 0
+        ticks += [cls.FromString(blob[i:i + size]) for i in range(0, len(blob), size)]
+    assert [round(m.t / dt) for m in ticks] == list(range(21))
+    assert [fd.name for fd in cls.DESCRIPTOR.fields] == simulations + list(live.BATCH_FIELDS)
+    for row, name in zip(rows[:64], simulations):
+        acc = np.array([getattr(m, name).body_acc for m in ticks])
+        assert np.abs(acc[:-1]).max() == row["peak_body_acceleration"]
 
 
 @pytest.mark.parametrize("workers", ["2", "1"])
