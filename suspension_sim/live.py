@@ -56,7 +56,7 @@ import signal
 import sys
 import threading
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from multiprocessing import AuthenticationError
 from multiprocessing.connection import Client, Listener
 from pathlib import Path
@@ -436,7 +436,7 @@ class SignalsRelay:
         self.lock = threading.Lock()
         self.closing = threading.Event()
         self.threads: list[threading.Thread] = []
-        self.published = 0   # messages logged (for the measurement)
+        self.published = 0   # messages logged: if any, let the server's queues drain at the end
         self.accepter = threading.Thread(target=self._accept, name="campaign-signals", daemon=True)
         self.accepter.start()
 
@@ -540,8 +540,8 @@ class BatchSignals:
         hi = k1 + 1 if k1 >= self.N else k1
         if not self.live or hi <= self.sent:
             return
-        tr = trajectories
-        a = _signal_values(tr, self.probes, self.sent, hi, self.n_all)[:self.nsim, :, self.keep]
+        tr = trajectories if trajectories.nsim <= self.nsim else _first(trajectories, self.nsim)
+        a = _signal_values(tr, self.probes, self.sent, hi, self.n_all)[:, :, self.keep]
         rows = np.frombuffer(b"".join(pack_run_signals(a)), np.uint8).reshape(hi - self.sent, -1)
         t = np.empty((hi - self.sent, len(self.t_tag) + 8), np.uint8)
         t[:, :len(self.t_tag)] = np.frombuffer(self.t_tag, np.uint8)
@@ -554,6 +554,16 @@ class BatchSignals:
             self.conn.send(message)
         except OSError:   # the relay is gone: the batch goes on, unwatched
             self.live = False
+
+
+_PER_SIMULATION = ("x", "qpos", "qvel", "act", "command", "ctrl", "strut_force", "tyre_force", "tyre_length",
+                   "rate_limited")
+
+
+def _first(tr, n: int):
+    """The first ``n`` simulations of ``tr`` (views)."""
+    return replace(tr, labels=tr.labels[:n], parameters=tr.parameters[:n], status=tr.status[:n],
+                   **{name: getattr(tr, name)[:n] for name in _PER_SIMULATION})
 
 
 def _run_size(nsim: int, n: int) -> int:
