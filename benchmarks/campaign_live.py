@@ -5,7 +5,7 @@
 Default campaign: the shipped ``quarter_beyond_polytope`` (4 batches of 44 simulations of 2 s).
 
 1. **End to end**, in turns: ``suspension-sim campaign CAMPAIGN --live --port 0 --worst 0 --no-plots -q``
-   with and without ``--no-live-signals``, a WebSocket client (a thread of this process, speaking
+   with and without ``--live-signals``, a WebSocket client (a thread of this process, speaking
    Foxglove's subprotocol) subscribed to every channel and reading every message.  The figure is the
    campaign's own execution time (its last line, ``N simulation(s) run, ..., X s``: the batches, not the
    start-up or the wait for a client), and the CPU time of its process tree (itself, the forkserver, the
@@ -105,7 +105,7 @@ def end_to_end(campaign: str, signals: bool, workers: int | None, out: str) -> t
     """The campaign's execution time (s), its process tree's CPU (s), the client's CPU (s), the messages
     the client got by topic."""
     argv = [sys.executable, "-m", "suspension_sim", "campaign", campaign, "-o", out, "--worst", "0", "--no-plots",
-            "-q", "--live", "--port", "0"] + ([] if signals else ["--no-live-signals"])
+            "-q", "--live", "--port", "0"] + (["--live-signals"] if signals else [])
     argv += ["--workers", str(workers)] if workers else []
     subprocess.run(["rm", "-rf", out], check=True)
     p = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)

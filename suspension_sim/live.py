@@ -22,8 +22,8 @@ publishes each finished simulation's results row as the campaign writes it
 (``/campaign/simulations``, JSON; log time = the row's index in seconds, so
 that plots show one point per simulation) and a ``foxglove.Log`` line about
 it (``/campaign/events``), and the running batches' signals on
-``/campaign/signals`` (``suspension_sim.CampaignSignals``, protobuf; not with
-``--no-live-signals``, nor on Dask): one message per control tick of a
+``/campaign/signals`` (``suspension_sim.CampaignSignals``, protobuf; with
+``--live-signals``, not on Dask): one message per control tick of a
 running batch, stamped with the batch's simulated time, holding a
 ``SimulationSignals`` per campaign point (the first ``LIVE_SIMULATIONS`` = 64
 of them; the log's fields by name, but MuJoCo's ``qpos_i``/``qvel_i``/``act_i``;
@@ -336,8 +336,8 @@ def campaign_stream(args, campaign, results_csv: Path, inner):
     """``campaign --live``: ``(progress, run)`` to give :func:`~suspension_sim.campaign.run_campaign`:
     without ``--live``, ``inner`` itself and :func:`~suspension_sim.campaign.run_job` (nothing else
     runs: no server, no hook in the runner); with it, a progress callback that also publishes each new
-    results row, and with ``args.live_signals`` (not on Dask) a job runner that streams the running
-    batches' signals (:class:`SignalsRelay`).  The server runs until the process ends."""
+    results row, and with ``args.live_signals`` (``--live-signals``; not on Dask) a job runner that
+    streams the running batches' signals (:class:`SignalsRelay`).  The server runs until the process ends."""
     from .campaign import run_job
     if not args.live:
         yield inner, run_job

@@ -246,7 +246,7 @@ def test_campaign_live_streams_each_finished_simulations_row(tmp_path):
     proc.p, proc.lines, proc.stderr = p, queue.Queue(), []
     proc.reader = threading.Thread(target=proc._read, daemon=True)
     proc.reader.start()
-    subs, received, _ = asyncio.run(_receive(proc.url(), topics_expected=3))
+    subs, received, _ = asyncio.run(_receive(proc.url(), topics_expected=2))
     assert proc.wait() == 0, "".join(proc.stderr)
     rows = read(tmp_path / "out" / "results.csv")
     streamed = [json.loads(d) for topic, _, d in received if topic == "/campaign/simulations"]

@@ -1,4 +1,4 @@
-"""``campaign --live`` with a real client: the running batches' signals on ``/campaign/signals``.
+"""``campaign --live --live-signals`` with a real client: the running batches' signals on ``/campaign/signals``.
 
 A WebSocket client on loopback (test_live's, speaking the SDK server's subprotocol) subscribes to a
 ``suspension-sim campaign --live`` process; the signal messages are decoded with the schema the server
@@ -89,7 +89,7 @@ def test_a_client_receives_the_running_batches_signals_equal_to_the_campaigns_ro
     (exactly), and the worst-run log's simulation has the streamed values."""
     path = _campaign(tmp_path, [H2GC, LQR], 0.05, "uncertainty = {M_s = 0.2}", "worst_logs = 1")
     out = tmp_path / "out"
-    proc = _start(path, out, "--workers", "2")
+    proc = _start(path, out, "--workers", "2", "--live-signals")
     subs, received, _ = asyncio.run(_receive(proc.url(), topics_expected=3))
     assert proc.wait() == 0, "".join(proc.stderr)
     rows = read(out / "results.csv")
@@ -137,10 +137,10 @@ def test_a_client_receives_the_running_batches_signals_equal_to_the_campaigns_ro
             np.testing.assert_allclose(got, logged[n], rtol=REPRODUCE_RTOL, atol=REPRODUCE_ATOL, err_msg=n)
 
 
-def test_no_live_signals_streams_the_rows_and_events_only(tmp_path):
-    """``--no-live-signals``: two channels, the rows and the events."""
+def test_without_live_signals_the_rows_and_events_only_are_streamed(tmp_path):
+    """``--live`` alone: two channels, the rows and the events."""
     path = _campaign(tmp_path, [H2GC], 0.05, "uncertainty = {M_s = 0.2}")
-    proc = _start(path, tmp_path / "out", "--workers", "1", "--no-live-signals")
+    proc = _start(path, tmp_path / "out", "--workers", "1")
     subs, received, _ = asyncio.run(_receive(proc.url(), topics_expected=2))
     assert proc.wait() == 0, "".join(proc.stderr)
     assert sorted(c["topic"] for c in subs.values()) == ["/campaign/events", "/campaign/simulations"]
@@ -195,7 +195,7 @@ def test_ctrl_c_on_a_live_campaign_is_one_line_and_exit_130(workers, tmp_path):
     ``error: interrupted`` and 130, no traceback, no hang."""
     path = _campaign(tmp_path, [H2GC, LQR], 1.0,
                      "uncertainty = {M_s = 0.2, M_c = 0.2}\n\n[roads]\namplitude = [0.01, 0.02, 0.03]")
-    proc = _start(path, tmp_path / "out", "--workers", workers, session=True)
+    proc = _start(path, tmp_path / "out", "--workers", workers, "--live-signals", session=True)
     subs, received, _ = asyncio.run(_receive(proc.url(), topics_expected=3, stop_after=100,
                                              on_stop=lambda: os.killpg(proc.p.pid, signal.SIGINT)))
     rc = proc.wait()
@@ -211,7 +211,7 @@ def test_a_client_that_leaves_mid_campaign_does_not_stop_or_hang_it(tmp_path):
     """The client disconnects after its first signal messages: the campaign goes on to its end (exit 0,
     every row), with the server publishing to nobody."""
     path = _campaign(tmp_path, [H2GC, LQR], 0.5, "uncertainty = {M_s = 0.2}\n\n[roads]\namplitude = [0.01, 0.02]")
-    proc = _start(path, tmp_path / "out", "--workers", "2")
+    proc = _start(path, tmp_path / "out", "--workers", "2", "--live-signals")
 
     async def leave(url: str) -> int:
         import websockets
@@ -227,3 +227,12 @@ def test_a_client_that_leaves_mid_campaign_does_not_stop_or_hang_it(tmp_path):
     assert asyncio.run(leave(proc.url())) == 20
     assert proc.wait() == 0, "".join(proc.stderr)
     assert len(read(tmp_path / "out" / "results.csv")) == 2 * 2 * 3
+
+
+@pytest.mark.parametrize("extra, says", [([], "--live-signals streams with --live"),
+                                         (["--live", "--scheduler", "tcp://127.0.0.1:1"], "not with --scheduler")])
+def test_live_signals_without_live_or_on_dask_is_a_one_line_error(extra, says, capsys):
+    from suspension_sim.cli import main
+    assert main(["campaign", "no_such_campaign", "--live-signals", *extra]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: ") and says in err[0], err

@@ -1,9 +1,8 @@
 """``suspension-sim campaign CAMPAIGN.toml [-o DIR] [--scheduler URL] [--workers N] [--worst N] [--engine E]
-[--html] [--live [--port P] [--no-live-signals]]``: a robustness campaign, and MCAP logs of each controller's
+[--html] [--live [--port P] [--live-signals]]``: a robustness campaign, and MCAP logs of each controller's
 worst runs; with ``--live``, streamed to Foxglove as it runs (:mod:`suspension_sim.live`)."""
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
@@ -35,9 +34,9 @@ def register(sub) -> None:
                    help="also write plots/report.html: the figures inline, the summary tables, one file to send")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
     live.add_arguments(p, "finished simulations' results and the running batches' signals")
-    p.add_argument("--live-signals", action=argparse.BooleanOptionalAction, default=True,
-                   help="with --live: also stream the running batches' signals on /campaign/signals "
-                        "(default; not with --scheduler)")
+    p.add_argument("--live-signals", action="store_true",
+                   help="with --live: also stream the running batches' signals on /campaign/signals (not with "
+                        "--scheduler); it costs the campaign about 7-11%% more CPU (README)")
     p.set_defaults(run=run)
 
 
@@ -48,6 +47,11 @@ def run(args) -> int:
         raise SuspensionSimError(f"--workers must be in [1, {MAX_WORKERS}], got {args.workers}")
     if args.html and args.no_plots:
         raise SuspensionSimError("--html needs the plots: drop --no-plots", key="--html")
+    if args.live_signals and not args.live:
+        raise SuspensionSimError("--live-signals streams with --live: add it", key="--live-signals")
+    if args.live_signals and args.scheduler:
+        raise SuspensionSimError("--live-signals: not with --scheduler (Dask's workers do not reach this "
+                                 "process)", key="--live-signals")
     path = resolve(args.campaign, ("campaigns",))[0]
     out = Path(args.output or Path("out") / Path(path).stem)
     campaign = load_campaign(path, synth_dir=out / "controllers")
