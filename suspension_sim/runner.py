@@ -493,6 +493,9 @@ def _loop(sim, plan, rec, stage, settings, status, alive, N, nsub, report, every
             ctrl[:] = c
             _advance(sim, k, nsub, dt, alive, all_alive)
             rec.record(sim, k)
+            if _stop_sunk_rings(sim, alive, status, (k + 1) * dt):
+                all_alive = False
+                gate.update(alive)
     except KeyboardInterrupt:
         raise _Interrupted(k) from None
 
@@ -506,6 +509,18 @@ def _advance(sim, k: int, nsub: int, dt: float, alive: np.ndarray, all_alive: bo
         sim.batch.step(ids=ids, nstep=nsub)
     else:
         sim.drive.advance(sim.batch, sim.mocap, k, nsub, dt, ids)
+
+
+def _stop_sunk_rings(sim, alive: np.ndarray, status: list, t: float) -> bool:
+    """Ring tier, windowed road: stop each simulation whose ring sank deeper than its window allows for
+    (:meth:`~suspension_sim.tyres.RoadDrive.too_deep`), as a diverged one is stopped; whether any was."""
+    if sim.drive is None or sim.drive.tier != "ring":
+        return False
+    deep = sim.drive.too_deep(alive)
+    for i, why in deep:
+        status[i] = Status(False, t, why)
+        alive[i] = False
+    return bool(deep)
 
 
 def _fast_loop(sim, plan, rec, stage, settings, status, alive, N, nsub, report, every) -> None:
@@ -548,6 +563,9 @@ def _fast_loop(sim, plan, rec, stage, settings, status, alive, N, nsub, report, 
             if drive is not None:
                 _advance(sim, k, nsub, dt, alive, all_alive)
                 rec.record(sim, k)
+                if _stop_sunk_rings(sim, alive, status, (k + 1) * dt):
+                    all_alive = False
+                    gate.update(alive)
                 continue
             if all_alive:
                 step(nstep=nsub)

@@ -461,6 +461,18 @@ class RoadDrive:
         first = span[:, 0] - (width - (span[:, 1] - span[:, 0] + 1)) // 2
         return np.clip(first, 0, len(self.columns) - width)
 
+    def too_deep(self, alive: np.ndarray) -> list[tuple[int, str]]:
+        """Ring, windowed: ``(simulation, why)`` of each ``alive`` one whose ring sank, at the last :meth:`read`,
+        deeper below its rigid ring than its road window allows for: its contacts may then lie outside the
+        window, so its run stops there, as a diverged one does (the others go on)."""
+        if not self.windowed or "sunk" not in self.spans:
+            return []
+        sunk, deepest = self.spans["sunk"], self.spans["deepest"]
+        return [(int(i), f"stopped: a ring sank {sunk[i] * 1e3:.3g} mm into the road, deeper than its road window "
+                         f"allows for ({deepest * 1e3:.3g} mm; physics.road_window): its contact is unstable at this "
+                         f"physics step or the road is too violent for it")
+                for i in np.flatnonzero(alive & (sunk > deepest))]
+
     def _rest(self, k: int) -> np.ndarray:
         """The rigid rings' height at the end of control step ``k`` (a rolling car's: the highest within
         :data:`ROLLING_STRAY` of its track, or, off it, its own)."""
@@ -549,12 +561,7 @@ class RoadDrive:
                 sunk = self._rest(k) - bottom
                 if self.rolling and self.spans["on track"] and (sunk > self.spans["deepest"]).any():   # a bound: now the cars' own
                     sunk = self.spans["lattice"].heights(self._car(None)[0]) - bottom
-                if (sunk > self.spans["deepest"]).any():
-                    raise SuspensionSimError(f"a ring sank {sunk.max() * 1e3:.3g} mm into the road at control step "
-                                             f"{k}, deeper than its road window allows for ({self.spans['deepest'] * 1e3:.3g}"
-                                             f" mm): its contact is unstable at this physics step (implicitfast "
-                                             f"needs <= 0.1 ms on rough roads) or the road is too violent for it",
-                                             key="physics.road_window")
+                self.spans["sunk"] = sunk.max(axis=1)     # for too_deep
             return force, self.heights[k] - sensordata[:, self.tread]
         if self.tier == "ring":    # the bench: the wheel's height, as on its point and contact tiers
             return force, sensordata[:, self.length]

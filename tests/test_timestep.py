@@ -306,8 +306,9 @@ def rough_ring(model: str, integrator: str, timestep_: float | None = None) -> d
 
 @pytest.mark.parametrize("model,contacts,n", [("thesis-quarter", 16, 9), ("thesis-full", 18, 10)])
 def test_the_ring_under_implicitfast_gets_a_step_its_contact_is_stable_at(model, contacts, n):
-    """Issue #17: the ring under implicitfast at 0.2 ms diverges on an ISO class B road at 20 m/s (here the
-    window's guard stops it: the road starts 6-7 mm high, and the rings that deep in it).  The automatic
+    """Issue #17: the ring under implicitfast at 0.2 ms diverges on an ISO class B road at 20 m/s (the road
+    starts 6-7 mm high, and the rings that deep in it: the quarter car's window guard stops it, the full
+    car's states run past 100 at 42 ms).  The automatic
     step counts the contacts the run admits (tyres.ring_contacts: 16 and 18, the rings 9.7 and 10.9 mm deep
     at most) and takes the semi-implicit Euler's edge for them: 1/9 and 1/10 ms on the ladder, where the
     runs are ok.  (The rule is sufficient, not tight: on the quarter car 1/8 and 1/6 ms also ran,
@@ -320,9 +321,10 @@ def test_the_ring_under_implicitfast_gets_a_step_its_contact_is_stable_at(model,
     assert not math.isnan(run.step.contact) and "contact mode" in run.step.describe()
     assert run.step.to_json()["contact"] == run.step.contact
     assert all(st.ok for st in run.simulate().status)
-    with pytest.raises(SuspensionSimError, match="deeper than its road window allows for") as info:
-        build_run(parse_scenario(rough_ring(model, "implicitfast", 2e-4))).simulate()
-    assert info.value.key == "physics.road_window"
+    at_02 = build_run(parse_scenario(rough_ring(model, "implicitfast", 2e-4))).simulate().status[0]
+    # the quarter car's ring sinks past its window's guard, the full car's state runs away first
+    assert not at_02.ok and ("deeper than its road window allows for" in at_02.reason or
+                             at_02.reason.startswith("diverged"))
     rk4 = physics_step_for(parse_scenario(rough_ring(model, "RK4")), [("nominal", s.nominal)])
     assert rk4.step == 2e-4 and math.isnan(rk4.contact) and not rk4.reduced
 

@@ -539,14 +539,35 @@ def test_the_rings_road_window_runs_as_the_whole_road(road):
         assert np.abs(a.tyre_force - b.tyre_force).max() <= tolerance * np.abs(b.tyre_force).max()
 
 
-def test_a_ring_deeper_than_its_window_allows_for_is_a_one_line_error(monkeypatch):
+def test_a_ring_deeper_than_its_window_allows_for_stops_its_simulation(monkeypatch):
     from suspension_sim import tyres
     window, _ = window_runs("thesis-quarter", "thesis_quarter_h2gc_20.json",
                             'kind = "cleat"\nheight = 0.03\nlength = 0.1\nspeed = 10.0\ntime = 0.2')
     monkeypatch.setattr(tyres, "RING_DEPTH", 1.9e-3)    # allows for less than nothing: the guard must trip
-    with pytest.raises(SuspensionSimError, match="deeper than its road window allows for") as info:
-        window.simulate()
-    assert info.value.key == "physics.road_window"
+    st = window.simulate().status[0]
+    assert not st.ok and st.stopped_at <= 5e-3    # within its first control steps
+    assert "deeper than its road window allows for" in st.reason and "physics.road_window" in st.reason
+
+
+def test_the_window_guard_stops_only_the_simulation_whose_ring_sank(monkeypatch):
+    """Nominal and M_c -+30% over a 3 cm cleat: their rings sink at most 0.99, 0.32 and 0.50 mm below the rigid
+    ring (measured); with the guard at 0.75 mm the nominal simulation stops as it strikes the cleat, as a
+    diverged one is stopped, and the two others run to the end, bit for bit as without the guard."""
+    from suspension_sim import tyres
+    text = SMOOTH.format(model="thesis-quarter", tyre="ring",
+                         controller=REPO / "controllers" / "thesis_quarter_h2gc_20.json")
+    head, tail = text.split("[road]")
+    text = (head.replace("[physics]", "[model.uncertainty]\nM_c = 0.3\n[physics]") + "[road]\nkind = \"cleat\"\n"
+            "height = 0.03\nlength = 0.1\nspeed = 10.0\ntime = 0.2\n[controller]" + tail.split("[controller]")[1])
+    s = parse_scenario(load_toml_text(text.replace("control_step = 2e-4", "control_step = 1e-3")))
+    free = build_run(s).simulate()
+    guarded = build_run(s)
+    monkeypatch.setattr(tyres.RoadDrive, "deepest", property(lambda self: 0.75e-3))   # the guard alone
+    out = guarded.simulate()
+    nominal, *vertices = out.status
+    assert all(st.ok for st in free.status) and all(st.ok for st in vertices)
+    assert not nominal.ok and 0.18 < nominal.stopped_at <= 0.2 and "physics.road_window" in nominal.reason
+    np.testing.assert_array_equal(out.x[1:], free.x[1:])
 
 
 @pytest.mark.parametrize("raise_by", [0.5e-3, 2e-3, 4e-3, 11e-3, 25e-3])

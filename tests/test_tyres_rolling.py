@@ -441,10 +441,10 @@ def test_the_rolling_lattice_holds_what_a_car_near_its_track_touches():
     np.testing.assert_allclose(between, 0.75 * lattice.rest[i] + 0.25 * lattice.rest[i + 1], rtol=0, atol=1e-15)
 
 
-def test_a_rolling_ring_deeper_than_its_window_allows_for_is_a_one_line_error(monkeypatch):
+def test_a_rolling_ring_deeper_than_its_window_allows_for_stops_its_simulation(monkeypatch):
     from suspension_sim import tyres
     window, _ = rolling_window_runs("thesis-quarter", "thesis_quarter_h2gc_20.json", CLEAT)
     monkeypatch.setattr(tyres, "RING_DEPTH", 1.9e-3)    # allows for less than nothing: the guard must trip
-    with pytest.raises(mj.SuspensionSimError, match="deeper than its road window allows for") as info:
-        window.simulate()
-    assert info.value.key == "physics.road_window"
+    st = window.simulate().status[0]
+    assert not st.ok and st.stopped_at <= 5e-3
+    assert "deeper than its road window allows for" in st.reason and "physics.road_window" in st.reason
