@@ -378,7 +378,9 @@ class RoadDrive:
     @property
     def windowed(self) -> bool:
         """Ring: whether each heightfield holds a window of the road, moved along every control step."""
-        return bool(self.models) and self.models[0].options.road_window is not None
+        if "windowed" not in self.spans:   # asked every control step
+            self.spans["windowed"] = bool(self.models) and self.models[0].options.road_window is not None
+        return self.spans["windowed"]
 
     @property
     def per_physics_step(self) -> bool:
@@ -465,7 +467,7 @@ class RoadDrive:
         """Ring, windowed: ``(simulation, why)`` of each ``alive`` one whose ring sank, at the last :meth:`read`,
         deeper below its rigid ring than its road window allows for: its contacts may then lie outside the
         window, so its run stops there, as a diverged one does (the others go on)."""
-        if not self.windowed or "sunk" not in self.spans:
+        if self.spans.get("sunk") is None:    # none sank so deep at the last read (or no window)
             return []
         sunk, deepest = self.spans["sunk"], self.spans["deepest"]
         return [(int(i), f"stopped: a ring sank {sunk[i] * 1e3:.3g} mm into the road, deeper than its road window "
@@ -556,13 +558,15 @@ class RoadDrive:
         """
         force = -sensordata[:, self.force]      # the sensor gives the tyre's force on the road
         if self.tier == "ring" and not self.ramp:
+            tread = sensordata[:, self.tread]
             if self.windowed:   # the ring's bottom, over the equilibrium's (a flat road): how deep it is
-                bottom = sensordata[:, self.length] + sensordata[:, self.tread]
+                bottom = sensordata[:, self.length] + tread
                 sunk = self._rest(k) - bottom
-                if self.rolling and self.spans["on track"] and (sunk > self.spans["deepest"]).any():   # a bound: now the cars' own
+                deep = float(sunk.max()) > self.spans["deepest"]
+                if deep and self.rolling and self.spans["on track"]:   # that was a bound: now the cars' own
                     sunk = self.spans["lattice"].heights(self._car(None)[0]) - bottom
-                self.spans["sunk"] = sunk.max(axis=1)     # for too_deep
-            return force, self.heights[k] - sensordata[:, self.tread]
+                self.spans["sunk"] = sunk.max(axis=1) if deep else None     # for too_deep
+            return force, self.heights[k] - tread
         if self.tier == "ring":    # the bench: the wheel's height, as on its point and contact tiers
             return force, sensordata[:, self.length]
         touching = force > 0                    # exactly 0 when airborne, and so it stays
