@@ -16,9 +16,9 @@ from __future__ import annotations
 
 import base64
 import html
-import io
 from pathlib import Path
 
+from . import canvas
 from .files import write_bytes
 
 _CSS = """
@@ -35,11 +35,9 @@ pre { background: #f6f6f6; padding: 0.6em; font-size: 0.8em; overflow-x: auto; }
 """
 
 
-def png_bytes(fig, dpi: int = 110) -> bytes:
-    """The PNG of a matplotlib figure."""
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=dpi)
-    return buf.getvalue()
+def png_bytes(fig, dpi: int = 110, house: bool = True) -> bytes:
+    """The PNG of a matplotlib figure, saved within the style it was made in (:func:`.canvas.style`)."""
+    return canvas.saved(fig, "png", dpi, house)
 
 
 class Document:

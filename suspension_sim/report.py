@@ -30,6 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import canvas
 from . import report_figures as rf
 from .errors import SuspensionSimError
 from .html_report import Document, png_bytes, write_file
@@ -159,23 +160,19 @@ def write_report(path: str | Path, out: str | Path, html: bool = False) -> list[
 
     With ``html``, also ``report.html``: one self-contained file.
     """
-    import matplotlib.pyplot as plt
     r = build(path)
     out = Path(out)
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise SuspensionSimError(f"cannot write ({exc.strerror})", file=str(out)) from None
-    try:
-        files = _write_metrics(out, r)
-        pngs = {name: png_bytes(r.figures[name]) for name in FIGURE_ORDER if name in r.figures}
-        for name, png in pngs.items():
-            files.append(write_file(out / f"{name}.png", png))
-        files += _summary(out, r, pngs)
-        if html:
-            files.append(write_file(out / "report.html", report_html(r, pngs)))
-    finally:
-        plt.close("all")
+    files = _write_metrics(out, r)
+    pngs = {name: png_bytes(r.figures[name]) for name in FIGURE_ORDER if name in r.figures}
+    for name, png in pngs.items():
+        files.append(write_file(out / f"{name}.png", png))
+    files += _summary(out, r, pngs)
+    if html:
+        files.append(write_file(out / "report.html", report_html(r, pngs)))
     return files
 
 
@@ -257,11 +254,11 @@ def _info(r: Report) -> list[str]:
     return lines
 
 
+@canvas.styled
 def _summary(out: Path, r: Report, pngs: dict) -> list[Path]:
-    import matplotlib.pyplot as plt
     sc = r.log.metadata.get("scenario", {})
     W, H = 8.27, 11.69   # A4, inches
-    fig = plt.figure(figsize=(W, H))
+    fig = canvas.figure((W, H))
     y = 1 - 0.3 / H
 
     def text(s, size, **kw):
@@ -286,11 +283,8 @@ def _summary(out: Path, r: Report, pngs: dict) -> list[Path]:
     keys = [k for k in FIGURE_ORDER if k in r.figures]
     _grid(fig, [r.figures[k] for k in keys], top=y - 0.1 / H, bottom=0.2 / H)
     files = []
-    for name, kw in (("summary.pdf", {}), ("summary.png", {"dpi": 90})):
-        buf = io.BytesIO()
-        fig.savefig(buf, format=name.rsplit(".", 1)[1], **kw)
-        files.append(write_file(out / name, buf.getvalue()))
-    plt.close(fig)
+    for name, dpi in (("summary.pdf", None), ("summary.png", 90)):
+        files.append(write_file(out / name, canvas.saved(fig, name.rsplit(".", 1)[1], dpi)))
     files.append(write_file(out / "summary.md", _markdown(r)))
     return files
 

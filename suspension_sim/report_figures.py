@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import iso2631
+from . import canvas, iso2631
 from .errors import SuspensionSimError
 from .metrics import CORNERS, corner_name
 
@@ -74,16 +74,6 @@ class Panel:
     lines: list = field(default_factory=list)      # (y, legend label, colour)
 
 
-def _style():
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    plt.rcParams.update({"font.family": "serif", "font.size": 8.5, "axes.grid": True, "grid.alpha": 0.35,
-                         "axes.spines.top": False, "axes.spines.right": False, "lines.linewidth": 0.8,
-                         "legend.fontsize": 7, "figure.dpi": 110, "axes.titlesize": 8.5})
-    return plt
-
-
 def _mark_phases(ax, phases: Phases | None) -> None:
     if phases is None:
         return
@@ -95,15 +85,15 @@ def _mark_phases(ax, phases: Phases | None) -> None:
             ax.axvline(t, color=FAULT, ls="-.", lw=1.0, zorder=1, label=f"fault: {what} from {t:g} s")
 
 
+@canvas.styled
 def overlay(title: str, ylabel: str, panels: list[Panel], names: list[str], phases: Phases | None,
             xlabel: str = "time (s)", sharey: bool = True, subtitle: str = ""):
     """A figure of ``panels`` (two columns if more than one), one legend below them all."""
-    plt = _style()
     n = len(panels)
     cols = 2 if n > 1 else 1
     rows = int(np.ceil(n / cols))
-    fig, axes = plt.subplots(rows, cols, figsize=(FIGSIZE[0], 1.9 * rows + 1.7), squeeze=False,
-                             sharex=True, sharey=sharey)
+    fig, axes = canvas.subplots(rows, cols, figsize=(FIGSIZE[0], 1.9 * rows + 1.7), squeeze=False,
+                                sharex=True, sharey=sharey)
     handles: dict[str, object] = {}
     for j, p in enumerate(panels):
         ax = axes[j // cols][j % cols]
@@ -145,6 +135,7 @@ def _wrap(text: str, width: int) -> str:
     return "\n".join(textwrap.wrap(text, width))
 
 
+@canvas.styled
 def layout(fig, size: tuple[float, float] | None = None) -> None:
     """Tight layout above the figure's legend (at the bottom); at ``size`` (inches) if given."""
     if size is not None:
@@ -368,9 +359,12 @@ def singular_values(log, names):
         rows.append(np.linalg.norm(G, axis=2))   # (freqs, outputs): gain from all inputs to each output
     sigma = np.array(sigma)
     w = _worst(sigma.max(axis=1))
-    plt = _style()
-    fig, (ax, bx) = plt.subplots(1, 2, figsize=(FIGSIZE[0], 3.6 + 0.14 * (len(znames) + 3)),
-                                 sharey=True)
+    return _singular_values_figure(freqs, sigma, rows, w, names, znames, wnames, acts, art)
+
+
+@canvas.styled
+def _singular_values_figure(freqs, sigma, rows, w, names, znames, wnames, acts, art):
+    fig, (ax, bx) = canvas.subplots(1, 2, figsize=(FIGSIZE[0], 3.6 + 0.14 * (len(znames) + 3)), sharey=True)
     db = lambda g: 20 * np.log10(np.maximum(g, 1e-300))
     for i in range(len(sigma)):
         if i not in (0, w):
@@ -384,7 +378,7 @@ def singular_values(log, names):
     ax.set_title("largest singular value, all road inputs -> all of z", fontsize=8)
     ax.set_xlabel("frequency (Hz)")
     ax.set_ylabel("gain (dB)")
-    colours = plt.get_cmap("tab20").colors
+    colours = canvas.colours("tab20")
     for k, z in enumerate(znames):
         bx.semilogx(freqs, db(rows[w][:, k]), color=colours[k % len(colours)], lw=1.0,
                     ls="-" if k < 10 else "--", label=f"worst run, all road inputs -> {output_name(z, acts)}")

@@ -21,9 +21,10 @@ from pathlib import Path
 
 import numpy as np
 
-from . import analysis, resources
+from . import analysis, canvas, resources
 from .artifact import load_artifact
 from .errors import InfeasibleDesign
+from .html_report import write_file
 from .lti import StateSpace
 from .plants import build_plant
 from .spec import YoulaOptions, load_spec
@@ -113,16 +114,17 @@ FIGURES = [
 
 
 def write_figures(data: dict, outdir: str | Path) -> list[Path]:
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    """The figures of :data:`FIGURES` as PNG files in ``outdir`` (each written whole or not at all)."""
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
-    paths = []
+    return [write_file(outdir / f"{stem}.png", canvas.saved(_figure(data, key, ylabel, title), dpi=120, house=False))
+            for stem, key, ylabel, title in FIGURES]
+
+
+def _figure(data: dict, key: str, ylabel: str, title: str):
     style = {"Youla": "-", "LQR": "--", "passive": ":"}
-    for stem, key, ylabel, title in FIGURES:
-        fig, ax = plt.subplots(figsize=(6, 4))
+    with canvas.style(house=False):
+        fig, ax = canvas.subplots(1, 1, figsize=(6, 4))
         freq = key.startswith("freq")
         x = data["f"] if freq else data["t"]
         for name, d in data["designs"].items():
@@ -133,11 +135,7 @@ def write_figures(data: dict, outdir: str | Path) -> list[Path]:
         ax.grid(True, which="both", alpha=0.3)
         ax.legend()
         fig.tight_layout()
-        path = outdir / f"{stem}.png"
-        fig.savefig(path, dpi=120)
-        plt.close(fig)
-        paths.append(path)
-    return paths
+    return fig
 
 
 def table(data: dict, rows_c, rows_f) -> str:

@@ -103,8 +103,6 @@ def test_plots_axes_units_encodings_and_passive_on_top(derating):
         assert list(ln.get_ydata()) == pytest.approx(want)
     legend = [t.get_text() for t in eff.legends[0].get_texts()]
     assert "0%: every controller inactive (the bench is passive)" in legend
-    import matplotlib.pyplot as plt
-    plt.close("all")
 
 
 @pytest.mark.skipif(CHROMIUM is None, reason="headless Chromium not installed "

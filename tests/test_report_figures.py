@@ -42,9 +42,7 @@ def quarter(tmp_path_factory):
     d = tmp_path_factory.mktemp("figs")
     text = lift_off("report figures", 0.3, 0.5).replace("\n[timing]", "\nstart = 0.05\n[timing]")
     rep = build(_log(d, "quarter_lift", text))
-    yield rep
-    import matplotlib.pyplot as plt
-    plt.close("all")
+    return rep
 
 
 @pytest.fixture(scope="module")
@@ -56,9 +54,7 @@ def bench(tmp_path_factory):
     text = re.sub(r"(?m)^time = .*$", "time = 0.4", text)
     text = re.sub(r"(?m)^duration = .*$", "duration = 0.6", text)
     rep = build(_log(d, "bench_short", text))
-    yield rep
-    import matplotlib.pyplot as plt
-    plt.close("all")
+    return rep
 
 
 def _worst_line(ax):
@@ -232,5 +228,3 @@ def test_shared_y_scales_across_corners(tmp_path):
     write_report(tmp_path / "full.mcap", out)
     md = (out / "summary.md").read_text()
     assert "front left" in md and "vertex_" not in md
-    import matplotlib.pyplot as plt
-    plt.close("all")

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import canvas
 from .parse import Campaign
 from .summary import number, summarize
 
@@ -60,9 +61,9 @@ class _Style:
     """A controller's colour, a fault level's marker; the passive is hollow black and drawn last."""
 
     def __init__(self, rows: list[dict], names: list[str], passive: set[str]):
-        import matplotlib.pyplot as plt
         active = [n for n in names if n not in passive]
-        self.colour = {n: plt.cm.tab10(i % 10) for i, n in enumerate(active)} | {n: "k" for n in passive}
+        tab10 = canvas.colours("tab10")
+        self.colour = {n: tab10[i % 10] + (1.0,) for i, n in enumerate(active)} | {n: "k" for n in passive}
         self.passive = passive
         levels = sorted({e for r in rows if (e := _efficiency(r)) is not None}, reverse=True)
         self.levels = levels if len(levels) > 1 or (levels and levels[0] != 1.0) else []
@@ -100,10 +101,10 @@ def _layout(fig) -> None:
     fig.tight_layout(rect=(0, min(0.5, h + 0.01), 1, 1))
 
 
-def _grid(plt, n: int, title: str):
+def _grid(n: int, title: str):
     cols = min(3, n)
     rows = int(math.ceil(n / cols))
-    fig, axes = plt.subplots(rows, cols, figsize=(4.0 * cols, 3.1 * rows + 1.1), squeeze=False)
+    fig, axes = canvas.subplots(rows, cols, figsize=(4.0 * cols, 3.1 * rows + 1.1), squeeze=False)
     for k in range(n, rows * cols):
         axes[k // cols][k % cols].axis("off")
     fig.suptitle(title, fontsize=10)
@@ -113,46 +114,44 @@ def _grid(plt, n: int, title: str):
 def make_plots(rows: list[dict], c: Campaign, directory: Path, html: bool = False) -> list[Path]:
     """Write the plots (and with ``html``, ``report.html``: them inline, the tables) into ``directory``;
     return the files written."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     directory.mkdir(parents=True, exist_ok=True)
     from ..html_report import png_bytes, write_file
     written, pngs = [], {}
     for name, fig in figures(rows, c).items():
-        pngs[name] = png_bytes(fig, dpi=90)
+        pngs[name] = png_bytes(fig, dpi=90, house=False)
         written.append(write_file(directory / f"{name}.png", pngs[name]))
-        plt.close(fig)
     if html:
         written.append(write_file(directory / "report.html", campaign_html(rows, c, pngs)))
     return written
 
 
 def figures(rows: list[dict], c: Campaign) -> dict:
-    """The campaign's figures by file name (open: the caller closes them)."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    """The campaign's figures by file name, in matplotlib's default style (pyplot never holds them; save
+    them with ``html_report.png_bytes(fig, house=False)``)."""
+    with canvas.style(house=False):
+        return _figures(rows, c)
+
+
+def _figures(rows: list[dict], c: Campaign) -> dict:
     names = [ctl.name for ctl in c.controllers]
     style = _Style(rows, names, {ctl.name for ctl in c.controllers if ctl.kind == "passive"})
     metrics_ = [m for m in PLOT_METRICS if any(math.isfinite(number(r[m])) for r in rows)]
     figures: dict = {}
     for p in c.parameters:
-        figures[f"metric_vs_{p}"] = _metric_vs_parameter(plt, rows, c, p, metrics_, style)
+        figures[f"metric_vs_{p}"] = _metric_vs_parameter(rows, c, p, metrics_, style)
     if style.levels:
-        figures["metric_vs_efficiency"] = _metric_vs_efficiency(plt, rows, c, metrics_, style)
+        figures["metric_vs_efficiency"] = _metric_vs_efficiency(rows, c, metrics_, style)
     measured = [r for r in rows if math.isfinite(number(r["measured_cost"])) and math.isfinite(number(r["bound"]))]
     if measured:
-        figures["bound_vs_measured"] = _bound_vs_measured(plt, measured, style)
+        figures["bound_vs_measured"] = _bound_vs_measured(measured, style)
     if len(c.parameters) >= 2:
         p, q = c.parameters[:2]
-        figures[f"passfail_{p}_{q}"] = _passfail(plt, rows, c, p, q, names)
+        figures[f"passfail_{p}_{q}"] = _passfail(rows, c, p, q, names)
     return figures
 
 
-def _metric_vs_parameter(plt, rows, c, p, metrics_, style):
-    fig, axes = _grid(plt, len(metrics_), f"Campaign {c.name}: each run's metrics against {p} "
+def _metric_vs_parameter(rows, c, p, metrics_, style):
+    fig, axes = _grid(len(metrics_), f"Campaign {c.name}: each run's metrics against {p} "
                       "(controllers side by side at each value)")
     xs = [number(r[f"param_{p}"]) for r in rows]
     span = (max(xs) - min(xs)) or abs(max(xs)) or 1.0
@@ -176,9 +175,9 @@ def _metric_vs_parameter(plt, rows, c, p, metrics_, style):
     return fig
 
 
-def _metric_vs_efficiency(plt, rows, c, metrics_, style):
+def _metric_vs_efficiency(rows, c, metrics_, style):
     """Per controller, the worst case (solid) and the median (dashed) of each metric against efficiency."""
-    fig, axes = _grid(plt, len(metrics_), f"Campaign {c.name}: metrics against the derated actuator's efficiency "
+    fig, axes = _grid(len(metrics_), f"Campaign {c.name}: metrics against the derated actuator's efficiency "
                       "(worst over points and roads, solid; median, dashed)")
     for ax, m in zip(axes, metrics_):
         for n in style.order:
@@ -214,8 +213,8 @@ def _metric_vs_efficiency(plt, rows, c, metrics_, style):
     return fig
 
 
-def _bound_vs_measured(plt, measured, style):
-    fig, ax = plt.subplots(figsize=(6.0, 5.2))
+def _bound_vs_measured(measured, style):
+    fig, ax = canvas.subplots(1, 1, figsize=(6.0, 5.2))
     for n in style.order:
         rs = [r for r in measured if r["controller"] == n]
         if rs:
@@ -231,9 +230,9 @@ def _bound_vs_measured(plt, measured, style):
     return fig
 
 
-def _passfail(plt, rows, c, p, q, names):
+def _passfail(rows, c, p, q, names):
     from matplotlib.lines import Line2D
-    fig, axes = plt.subplots(1, len(names), figsize=(3.6 * len(names), 3.6), squeeze=False)
+    fig, axes = canvas.subplots(1, len(names), figsize=(3.6 * len(names), 3.6), squeeze=False)
     styles = {"pass": dict(marker="o", color="tab:green"), "bound exceeded": dict(marker="s", color="tab:orange"),
               "diverged": dict(marker="x", color="tab:red")}
     for ax, n in zip(axes[0], names):
