@@ -5,12 +5,12 @@ WebSocket protocol through the SDK's server (``foxglove.start_server``, on a
 context of its own, loopback by default) while the simulation runs: the
 runner hands each chunk of newly simulated samples (about ``CHUNK`` of
 simulated time) to :class:`RunStream` (its ``on_chunk`` hook), which turns
-them into the log's own messages (:func:`suspension_sim.log.record` on the
-run so far, for the chunk's ticks only) and publishes them at X times real
-time (simulated time against wall time), with the server's clock at
-simulated time.  Pacing the stream paces the run.  The first chunk waits for
-a client to subscribe.  After the run, the log is written and the last
-ticks (whose messages need the finished run) follow.
+them into the log's own messages (:class:`suspension_sim.log.ChunkedRecording`,
+as the streamed log does) and publishes them at X times real time (simulated
+time against wall time), with the server's clock at simulated time.  Pacing
+the stream paces the run.  The first chunk waits for a client to subscribe.
+After the run, the log's last ticks (whose messages need the finished run)
+are written and follow.
 
 Ctrl-C ends the stream: the server stops, the run goes on unpaced to its
 end, the log is whole, and the command exits with 130 after one line saying
@@ -67,7 +67,7 @@ from foxglove.websocket import Capability, ServerListener
 from google.protobuf import descriptor_pb2
 
 from .errors import SuspensionSimError
-from .log import INFO, LOG_SCHEMA, WARNING, Recording, log_message, record
+from .log import INFO, LOG_SCHEMA, WARNING, ChunkedRecording, Recording, log_message
 from .log import (SignalColumns, _signal_fields, _signal_values, _unique, pack_run_signals, signals_schema,
                   simulation_fields, slug)   # campaign --live: the running batches' signals
 from .scene import varint
@@ -156,7 +156,7 @@ def advertise(rec: Recording, server: LiveServer) -> list:
 class RunStream:
     """The live view of one run: the runner's ``on_chunk`` hook, then :meth:`finish` with the log's content.
 
-    Each chunk's new ticks become the log's messages (:func:`record` with ``ticks``) and are published
+    Each chunk's new ticks become the log's messages (:class:`ChunkedRecording`) and are published
     paced at ``speed`` times real time: the hook sleeps until each tick's simulated time, so the
     run goes at that pace.  The last tick of each chunk is held back until the next chunk: its message
     needs the next sample.  After :meth:`stop` (Ctrl-C) the hook returns at once.
@@ -170,17 +170,18 @@ class RunStream:
         self.channels: list | None = None
         self.sent = 0          # ticks published
         self.start = 0.0       # monotonic time of simulated t = 0
-        self.reuse: dict = {}  # what record() builds once per run (the road line)
+        self.chunks = ChunkedRecording(scenario, run)   # the log's own messages, chunk by chunk
 
     def __call__(self, trajectories) -> None:
         if self.stopped.is_set():
             return
-        k1 = trajectories.command.shape[1]    # ticks 0..k1 - 1 have their inputs: final
-        if k1 > self.sent:
-            self._publish(record(self.scenario, self.run, trajectories, ticks=(self.sent, k1), reuse=self.reuse))
+        rec = self.chunks.new(trajectories)   # ticks 0..k1 - 1 have their inputs: final
+        if rec is not None:
+            self._publish(rec)
 
     def finish(self, rec: Recording) -> None:
-        """The ticks not yet published, from the finished log's content; then let the queues drain."""
+        """The ticks not yet published, from the finished log's content (the whole of it, or its rest:
+        :meth:`ChunkedRecording.rest`); then let the queues drain."""
         if self.stopped.is_set():
             return
         self._publish(rec)

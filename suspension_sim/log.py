@@ -40,17 +40,23 @@ measures the alternatives.  Formats 1 (JSON ``foxglove.*`` messages, JSON
 Schema) and 2 are still read.
 
 Log time is simulation time: 0 ns is t = 0 (never wall-clock time).
-Messages are built after the run, off the simulation loop; :func:`record`
-builds them once for every sink (this file, :mod:`.live`).
+Messages are built off the simulation loop: :func:`record` builds them for
+every sink (this file, :mod:`.live`), after the run (:func:`write_run`) or
+chunk by chunk while it runs (:class:`ChunkedRecording`): ``suspension-sim
+run`` writes its log with :class:`StreamedLog`, from a thread of its own,
+while the simulation's next chunk runs; the bytes are :func:`write_run`'s.
 """
 from __future__ import annotations
 
 import contextlib
 import functools
 import json
+import queue
 import re
 import struct
 import subprocess
+import threading
+import time
 import zlib
 from collections.abc import Iterator
 from dataclasses import dataclass, field
@@ -68,8 +74,8 @@ from mcap.records import Attachment, Channel, Chunk, ChunkIndex, DataEnd, Footer
 from mcap.stream_reader import StreamReader, breakup_chunk
 
 from . import scene as scene3d
-from .errors import SuspensionSimError, native_output_captured
-from .files import AtomicPath
+from .errors import SuspensionSimError
+from .files import AtomicFile
 from .metrics import CORNERS, corner_name
 from .runner import Status, Trajectories
 
@@ -240,11 +246,52 @@ def _view(rec: np.ndarray, at: int, count: int, w: int) -> np.ndarray:
 
 # ---------------------------------------------------------------- the writer
 
+class _Sink:
+    """The file the SDK writes the MCAP to (``open_mcap`` takes a file-like object).
+
+    The first failure (a full disk, an interrupt while the SDK writes) is kept, not raised: the SDK
+    would report it on stderr for every message after it; :meth:`LogWriter.close` raises it, as one
+    line.  After it nothing more is written (the file is discarded); the position stays consistent.
+    """
+
+    def __init__(self, file):
+        self.file, self.error, self.position = file, None, 0
+
+    def write(self, data) -> int:
+        if self.error is None:
+            try:
+                self.file.write(data)
+            except BaseException as exc:   # noqa: BLE001 - raised again by close()
+                self.error = exc
+        self.position += len(data)
+        return len(data)
+
+    def seek(self, offset: int, whence: int = 0) -> int:
+        if self.error is None:
+            try:
+                self.position = self.file.seek(offset, whence)
+                return self.position
+            except BaseException as exc:   # noqa: BLE001 - raised again by close()
+                self.error = exc
+        self.position = offset if whence == 0 else self.position + offset if whence == 1 else self.position
+        return self.position
+
+    def flush(self) -> None:
+        if self.error is None:
+            try:
+                self.file.flush()
+            except BaseException as exc:   # noqa: BLE001 - raised again by close()
+                self.error = exc
+
+
 class LogWriter:
     """An MCAP file written through Foxglove's SDK (``open_mcap`` on a context of its own).
 
     A context manager writing to the path the caller gives; channels are
     protobuf, with the schema given by name and serialized ``FileDescriptorSet``.
+    The SDK writes to a temporary file (:class:`_Sink`), renamed into place
+    when the writer closes: the log is complete, or the previous file is left.
+    Any thread may log to its channels.
     """
 
     def __init__(self, path: str | Path):
@@ -253,17 +300,14 @@ class LogWriter:
         self._channels: dict[str, foxglove.Channel] = {}
         options = MCAPWriteOptions(compression=MCAPCompression.Lz4, chunk_size=4 << 20, profile="")
         self._writer = None
-        self._out = AtomicPath(self.path)   # renamed into place by close(): complete, or the previous file
-        self._quiet = contextlib.ExitStack()   # the SDK reports a failed write on stderr, message by message
+        self._out = AtomicFile(self.path)   # renamed into place by close(): complete, or the previous file
+        self._sink = _Sink(self._out.file)
         try:
-            self._native = self._quiet.enter_context(native_output_captured())
-            self._writer = foxglove.open_mcap(self._out.tmp, allow_overwrite=True, context=self._context,
-                                              writer_options=options)
-        except (OSError, RuntimeError) as exc:   # RuntimeError: the SDK's error for a file it cannot create
-            self._native = getattr(self, "_native", [])
+            self._writer = foxglove.open_mcap(self._sink, context=self._context, writer_options=options)
+        except (OSError, RuntimeError) as exc:
             raise self._failed(exc) from None
         except BaseException:   # an interrupt before the with block owns the writer: no temporary file left
-            self._abandon()
+            self.abandon()
             raise
 
     def __enter__(self) -> "LogWriter":
@@ -275,7 +319,7 @@ class LogWriter:
         elif isinstance(exc, (OSError, RuntimeError)) and _is_write_error(exc):
             raise self._failed(exc) from None
         else:   # an error or an interrupt while writing: no new file, the previous one untouched
-            self._abandon()
+            self.abandon()
 
     def close(self) -> None:
         """Finish the MCAP (summary, footer) and rename it into place; a failed write is one line."""
@@ -286,11 +330,14 @@ class LogWriter:
         except (OSError, RuntimeError) as exc:
             raise self._failed(exc) from None
         except BaseException:
-            self._abandon()
+            self.abandon()
             raise
-        self._quiet.close()
-        if any(_is_write_error(line) for line in self._native):
-            raise self._failed(None)
+        error = self._sink.error
+        if isinstance(error, OSError):
+            raise self._failed(error) from None
+        if error is not None:   # an interrupt while the SDK wrote
+            self.abandon()
+            raise error
         self._out.commit()
 
     def _finish(self) -> None:
@@ -302,20 +349,17 @@ class LogWriter:
                     ch.close()
                 self._writer = None
 
-    def _abandon(self) -> None:
-        """No new file: the temporary one goes, native stderr comes back."""
+    def abandon(self) -> None:
+        """No new file: the temporary one goes."""
         try:
             with contextlib.suppress(OSError, RuntimeError):
                 self._finish()
         finally:
-            self._quiet.close()
             self._out.discard()
 
     def _failed(self, exc) -> SuspensionSimError:
-        self._abandon()
-        said = [line for line in self._native if _is_write_error(line)]
-        reason = ("No space left on device" if any("No space left" in line for line in said) else
-                  getattr(exc, "strerror", None) or (str(exc).splitlines() or ["?"])[0] if exc else said[0])
+        self.abandon()
+        reason = getattr(exc, "strerror", None) or (str(exc).splitlines() or ["?"])[0]
         return SuspensionSimError(f"cannot write ({reason})", file=str(self.path))
 
     def channel(self, topic: str, schema_name: str, schema: bytes) -> foxglove.Channel:
@@ -339,10 +383,9 @@ class LogWriter:
 
 
 def _is_write_error(what) -> bool:
-    """The SDK's words for a failed write (its exception, or its stderr report of one message)."""
+    """The SDK's words for a failed write (its exception), or an OSError."""
     text = str(what)
-    return "FoxgloveError" in text or "McapError" in text or "error logging message" in text \
-        or isinstance(what, OSError)
+    return "FoxgloveError" in text or "McapError" in text or isinstance(what, OSError)
 
 
 # ---------------------------------------------------------------- what goes in
@@ -557,11 +600,12 @@ def record(scenario, run, trajectories: Trajectories, metrics=None, ticks: tuple
            reuse: dict | None = None) -> Recording:
     """Every message, metadata record and attachment of the log of ``run`` (see the module docstring).
 
-    ``ticks = (k0, k1)``: only the messages of control ticks ``k0..k1 - 1``, and no metadata or
-    attachments (the live view, on the run so far; ``k1`` at most its last tick).  A tick's messages
-    depend only on the run up to the next tick and on what is known before the run (scenario, road),
-    so they equal the finished log's.  ``reuse``: a dict kept between such calls on one run, for the
-    parts that do not change (the road line, the 3D view's geometry and templates, the schemas).
+    ``ticks = (k0, k1)``: only the messages of control ticks ``k0..k1 - 1`` (:class:`ChunkedRecording`,
+    on the run so far: ``k1`` at most its last tick), and the metadata and attachments only where
+    ``k1`` is the finished run's end (``N + 1``).  A tick's messages depend only on the run up to the
+    next tick and on what is known before the run (scenario, road), so they equal the finished log's.
+    ``reuse``: a dict kept between such calls on one run, for the parts that do not change (the road
+    line, the 3D view's geometry and templates, the schemas).
     """
     from .model import probes as model_probes
     tr = trajectories
@@ -626,7 +670,7 @@ def record(scenario, run, trajectories: Trajectories, metrics=None, ticks: tuple
             if lo <= k < hi:
                 rec.events.setdefault(k, []).append((base + 2, t_ns, log_message(t_ns, level, msg)))
 
-    if ticks is not None:
+    if hi < N + 1:
         return rec
     rec.metadata = [("suspension_sim", _head(scenario, tr.engine)), ("scenario", _scenario_record(scenario)), ("run", {
         "labels": json.dumps(tr.labels), "slugs": json.dumps(slugs), "control_step": repr(tr.control_step),
@@ -680,6 +724,140 @@ def _signal_values(tr: Trajectories, p0, lo: int, hi: int, n_fields: int) -> np.
         col += w
     assert col == n_fields
     return a
+
+
+class ChunkedRecording:
+    """A run's log content chunk by chunk, as the runner reports the run (its ``on_chunk`` hook):
+    :meth:`new` the messages of the ticks the run so far has finished, :meth:`rest` the rest once it has
+    ended (the last ticks, metadata and attachments).  Their messages, in order, are :func:`record`'s on
+    the finished run (the live view and the streamed log both build theirs here)."""
+
+    def __init__(self, scenario, run):
+        self.scenario, self.run = scenario, run
+        self.sent = 0      # ticks recorded
+        self.reuse: dict = {}
+
+    def new(self, trajectories: Trajectories) -> Recording | None:
+        """The messages of the ticks not yet recorded whose inputs the run so far holds (all but its
+        last tick, whose messages need the next sample); None if there are none."""
+        k1 = trajectories.command.shape[1]
+        if k1 <= self.sent:
+            return None
+        rec = record(self.scenario, self.run, trajectories, ticks=(self.sent, k1), reuse=self.reuse)
+        self.sent = k1
+        return rec
+
+    def rest(self, trajectories: Trajectories, metrics=None) -> Recording:
+        """The finished (or interrupted) run's ticks not yet recorded, its metadata and attachments."""
+        N = trajectories.command.shape[1]
+        rec = record(self.scenario, self.run, trajectories, metrics, ticks=(min(self.sent, N + 1), N + 1),
+                     reuse=self.reuse)
+        self.sent = N + 1
+        return rec
+
+
+class StreamedLog:
+    """A run's log written while the run goes on: the runner's ``on_chunk`` hook, then :meth:`finish`.
+
+    The hook only queues the run so far; a thread of its own turns each chunk's new ticks into the
+    log's messages (:class:`ChunkedRecording`) and writes them, while the simulation's next chunk runs
+    (the compiled loop releases the GIL).  :meth:`finish` writes the last ticks, the metadata and the
+    attachments and renames the file into place: the same bytes as :func:`write_run` after the run.
+    As a context manager: left without :meth:`finish` (an error, an interrupt, nothing to log), no
+    file is written and the previous one is untouched.
+    """
+
+    YIELD = 0.001   # s, see _next
+
+    def __init__(self, path: str | Path, scenario, run):
+        self.chunks = ChunkedRecording(scenario, run)
+        self._writer = LogWriter(path)
+        self._logs: list | None = None
+        self._queue: queue.SimpleQueue = queue.SimpleQueue()
+        self._error: BaseException | None = None
+        self._abandoned = threading.Event()
+        self._thread = threading.Thread(target=self._work, name="suspension-sim log", daemon=True)
+        self._thread.start()
+
+    def __call__(self, trajectories: Trajectories) -> None:
+        self._queue.put(trajectories)
+
+    def __enter__(self) -> "StreamedLog":
+        return self
+
+    def __exit__(self, kind, exc, tb) -> None:
+        if self._writer is not None:   # not finished
+            self.abandon()
+
+    def _work(self) -> None:
+        try:
+            _head(self.chunks.scenario, None)   # what a process asks once (versions, git), while the run runs
+        except Exception:   # noqa: BLE001 - asked again, and raised, by finish()
+            pass
+        while (trajectories := self._next()) is not None:
+            if self._error is None and not self._abandoned.is_set():
+                try:
+                    self._write(self.chunks.new(trajectories))
+                except BaseException as exc:   # noqa: BLE001 - raised in the caller's thread by finish()
+                    self._error = exc
+
+    def _next(self) -> Trajectories | None:
+        """The newest run so far (its ticks hold those of the chunks queued before it, whose messages
+        are the same built from it), or None once :meth:`finish` or :meth:`abandon` asked to stop.
+
+        It waits ``YIELD`` s first: the chunk is reported just before the runner starts the next one,
+        whose threads then take the GIL in turn to start; this thread holding it there would delay
+        each by up to the interpreter's switch interval (5 ms)."""
+        item = self._queue.get()
+        if item is not None:
+            time.sleep(self.YIELD)
+        while True:
+            try:
+                newer = self._queue.get_nowait()
+            except queue.Empty:
+                return item
+            if newer is None:   # the end: this item first
+                self._queue.put(None)
+                return item
+            item = newer
+
+    def _write(self, rec: Recording | None) -> None:
+        if rec is None:
+            return
+        if self._logs is None:
+            self._logs = [self._writer.channel(t.topic, t.schema_name, t.schema).log for t in rec.topics]
+        rec.send(self._logs)
+
+    def _join(self) -> None:
+        self._queue.put(None)
+        self._thread.join()
+
+    def finish(self, trajectories: Trajectories, metrics=None) -> Recording:
+        """Wait for the chunks' messages, write the rest, rename the file into place; return the rest
+        (:meth:`ChunkedRecording.rest`: the live view's last ticks)."""
+        self._join()   # an interrupt here: the with block's end abandons the file
+        writer = self._writer
+        with writer:   # a failed write is one line; anything else leaves no file
+            if self._error is not None:
+                raise self._error
+            rest = self.chunks.rest(trajectories, metrics)
+            self._write(rest)
+            for name, data in rest.metadata:
+                writer.metadata(name, data)
+            for name, media_type, data in rest.attachments:
+                writer.attach(name, media_type, data)
+        self._writer = None
+        return rest
+
+    def abandon(self) -> None:
+        """No file: the thread stops after its chunk, the temporary file goes."""
+        self._abandoned.set()
+        try:
+            self._join()
+        finally:
+            writer, self._writer = self._writer, None
+            if writer is not None:
+                writer.abandon()
 
 
 def write_recording(path: str | Path, rec: Recording) -> Path:
