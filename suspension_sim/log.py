@@ -55,6 +55,7 @@ import queue
 import re
 import struct
 import subprocess
+import sys
 import threading
 import time
 import zlib
@@ -500,25 +501,32 @@ def _corner(name: str) -> str:
     return corner_name(name) if name in CORNERS else name
 
 
-def _events(scenario, tr: Trajectories, i: int, probes, actuators, dt: float) -> list[tuple[int, int, str]]:
-    """``(time_ns, level, message)`` of simulation ``i``, in time order."""
+def _events(scenario, tr: Trajectories, i: int, probes, actuators, dt: float, lo: int = 0,
+            hi: int | None = None) -> list[tuple[int, int, str]]:
+    """``(time_ns, level, message)`` of simulation ``i``, in time order; the saturation and lift-off
+    onsets of ticks ``lo..hi - 1`` only (the rest: all)."""
     ev = []
     ns = lambda t: int(round(t * 1e9))
+    w0 = max(lo - 1, 0)   # an onset at tick k is judged by tick k - 1
     for f in scenario.actuator.faults:
         what = "fails" if f.efficiency == 0 else f"derated to {f.efficiency:.0%}"
         ev.append((ns(f.time), WARNING, f"fault: actuator {_corner(f.actuator)} {what}"
                    + (" (static force lost too)" if f.static else "")))
     if probes.force_limit and tr.strut_force.shape[1]:
-        sat = np.abs(tr.strut_force[i]) >= probes.force_limit * (1 - 1e-9)
+        sat = np.abs(tr.strut_force[i][w0:hi]) >= probes.force_limit * (1 - 1e-9)
         for j in range(sat.shape[1]):
-            for k in np.flatnonzero(sat[:, j] & ~np.r_[False, sat[:-1, j]]):
+            for k in w0 + np.flatnonzero(sat[:, j] & ~np.r_[False, sat[:-1, j]]):
+                if k < lo:
+                    continue
                 ev.append((ns(k * dt), WARNING, f"saturation: actuator {_corner(actuators[j])} at its force limit "
                                                 f"{probes.force_limit:g} N"))
     if tr.tyre_force.shape[1]:
-        off = tr.tyre_force[i] <= 0
+        off = tr.tyre_force[i][w0:hi] <= 0
         for j in range(off.shape[1]):
-            onsets = np.flatnonzero(off[:, j] & ~np.r_[False, off[:-1, j]])
+            onsets = w0 + np.flatnonzero(off[:, j] & ~np.r_[False, off[:-1, j]])
             for k in onsets:
+                if k < lo:
+                    continue
                 wheel = f"wheel {_corner(probes.names[j])}" if probes.names[j] else "the wheel"
                 ev.append((ns(k * dt), WARNING, f"lift-off: {wheel} leaves the road"))
     st = tr.status[i]
@@ -612,7 +620,11 @@ def record(scenario, run, trajectories: Trajectories, metrics=None, ticks: tuple
     dt = tr.control_step
     N = tr.command.shape[1]
     first = run.models[0]
-    probes = [model_probes(c) for c in run.models]
+    probes = None if reuse is None else reuse.get("probes")
+    if probes is None:
+        probes = [model_probes(c) for c in run.models]
+        if reuse is not None:
+            reuse["probes"] = probes
     layout = SignalColumns.of(first, probes[0])
     acts = list(first.actuators)
     slugs = _unique([slug(lab) for lab in tr.labels])
@@ -650,9 +662,12 @@ def record(scenario, run, trajectories: Trajectories, metrics=None, ticks: tuple
         data = None if reuse is None else reuse.get(("data", i))
         if reuse is not None and data is None:   # one MjData per simulation for every call
             data = reuse[("data", i)] = scene3d.mujoco.MjData(c.model)
+        cache = {} if reuse is None else reuse.setdefault(("scene", i), {})
+        if "names" not in cache:
+            cache["names"] = scene3d.body_names(c)
         view = scene3d.build(c, probes[i], tr, i, sl, frame_ticks, frame_times,
-                             scene3d.poses(c, tr, i, frame_ticks, data), road, speed, lines=lines,
-                             cache=None if reuse is None else reuse.setdefault(("scene", i), {}))
+                             scene3d.poses(c, tr, i, frame_ticks, data, cache["names"][0]), road, speed,
+                             lines=lines, cache=cache)
         if lines is None:
             known_lines.append((c.road_base, road, view.lines))
         if reuse is not None:
@@ -663,7 +678,7 @@ def record(scenario, run, trajectories: Trajectories, metrics=None, ticks: tuple
                    Topic(f"/sim/{sl}/events", "foxglove.Log", LOG_SCHEMA)]
         rec.frames.append((base, view.tf, view.scene))
         events = [(min(max(t_ns, 0), ticks_ns[-1]), level, msg)
-                  for t_ns, level, msg in _events(scenario, tr, i, probes[i], acts, dt)]
+                  for t_ns, level, msg in _events(scenario, tr, i, probes[i], acts, dt, lo, hi)]
         at = np.searchsorted(tick_array, [e[0] for e in events], side="right") - 1
         for k, (t_ns, level, msg) in zip(at.tolist(), events):   # each event with the tick it follows
             k = max(k, 0)
@@ -768,14 +783,25 @@ class StreamedLog:
     """
 
     YIELD = 0.001   # s, see _next
+    PIECES = 8      # the log's chunks per run, about (plus the runner's in the last eighth): see _due
+    # s: the interpreter's switch interval while the log is streamed (Python's default: 5 ms), restored
+    # after.  The runner's threads take the GIL at each chunk's start and end (to start the C loop, to
+    # hand back its result); while this thread holds it each waits up to the interval.  Measured
+    # (benchmarks/log_overhead.py's streamed run, load average 4-5 on 2 cores): 5 ms added 51% to the
+    # bench's run and 57% to the full car's, 0.1 ms 26% and 40%.
+    SWITCH_INTERVAL = 1e-4
 
     def __init__(self, path: str | Path, scenario, run):
         self.chunks = ChunkedRecording(scenario, run)
+        self.samples = scenario.loop.samples
+        self.every = max(1, -(-self.samples // self.PIECES))   # ticks
         self._writer = LogWriter(path)
         self._logs: list | None = None
         self._queue: queue.SimpleQueue = queue.SimpleQueue()
         self._error: BaseException | None = None
         self._abandoned = threading.Event()
+        self._switch = sys.getswitchinterval()
+        sys.setswitchinterval(min(self._switch, self.SWITCH_INTERVAL))
         self._thread = threading.Thread(target=self._work, name="suspension-sim log", daemon=True)
         self._thread.start()
 
@@ -795,6 +821,8 @@ class StreamedLog:
         except Exception:   # noqa: BLE001 - asked again, and raised, by finish()
             pass
         while (trajectories := self._next()) is not None:
+            if not self._due(trajectories.command.shape[1]):
+                continue
             if self._error is None and not self._abandoned.is_set():
                 try:
                     self._write(self.chunks.new(trajectories))
@@ -809,7 +837,7 @@ class StreamedLog:
         whose threads then take the GIL in turn to start; this thread holding it there would delay
         each by up to the interpreter's switch interval (5 ms)."""
         item = self._queue.get()
-        if item is not None:
+        if item is not None and self._due(item.command.shape[1]):
             time.sleep(self.YIELD)
         while True:
             try:
@@ -821,6 +849,12 @@ class StreamedLog:
                 return item
             item = newer
 
+    def _due(self, k1: int) -> bool:
+        """Whether the run so far, to tick ``k1``, is worth its messages now: a chunk's messages cost a
+        fixed part per simulation (~1 ms), so at least ``every`` new ticks; in the run's last ``every``
+        ticks any (what is left when the run ends is written after it, while nothing else runs)."""
+        return k1 - self.chunks.sent >= self.every or k1 >= self.samples - self.every
+
     def _write(self, rec: Recording | None) -> None:
         if rec is None:
             return
@@ -831,6 +865,9 @@ class StreamedLog:
     def _join(self) -> None:
         self._queue.put(None)
         self._thread.join()
+        if self._switch is not None:
+            sys.setswitchinterval(self._switch)
+            self._switch = None
 
     def finish(self, trajectories: Trajectories, metrics=None) -> Recording:
         """Wait for the chunks' messages, write the rest, rename the file into place; return the rest

@@ -158,7 +158,8 @@ def _find_all(data: bytes, part: bytes) -> list[int]:
 
 
 def copies(make: Callable[[list[float], int], bytes], values: np.ndarray, times_ns: list[int],
-           stamps: int, stamp_key: int = 0x0A, templates: dict | None = None) -> list[bytes]:
+           stamps: int, stamp_key: int = 0x0A, templates: dict | None = None,
+           stamped: tuple[np.ndarray, np.ndarray] | None = None) -> list[bytes]:
     """``make(values[j], times_ns[j])`` for every row ``j``, where ``make`` serializes a protobuf message
     whose doubles are its first argument and which holds its time as ``stamps`` Timestamp fields of
     key byte ``stamp_key`` (field 1, length-delimited).
@@ -169,13 +170,16 @@ def copies(make: Callable[[list[float], int], bytes], values: np.ndarray, times_
     that is 0 is thus written explicitly (proto3 would omit it): the message decodes the same.  Where
     the template's places are ambiguous, the frames of that length are ``make``'s own output.
     ``templates``: a dict kept between calls with the same ``make`` (the live view's chunks), holding
-    the templates and their places.
+    the templates and their places.  ``stamped``: :func:`_timestamps` of ``times_ns``, if known.
     """
     rows, n = values.shape
     out: list[bytes] = [b""] * rows
     if not rows:
         return out
-    stamp, lengths = _timestamps(times_ns) if stamps else (np.zeros((rows, 0), np.uint8), np.zeros(rows, int))
+    if not stamps:
+        stamp, lengths = np.zeros((rows, 0), np.uint8), np.zeros(rows, int)
+    else:
+        stamp, lengths = _timestamps(times_ns) if stamped is None else stamped
     groups = {int(n): np.flatnonzero(lengths == n) for n in np.unique(lengths)}
     sentinel = _sentinels(n)
     raw = np.ascontiguousarray(values, dtype="<f8").view(np.uint8).reshape(rows, n * 8)
@@ -362,24 +366,24 @@ def build(compiled, probes, tr, i: int, sl: str, ticks: np.ndarray, times_ns: li
     A frame depends only on the run up to its tick and on the road (known before the run), so that
     :mod:`.live` can build frames while the run goes on, equal to the log's.
     """
-    bodies, names = body_names(compiled)
+    cache = {} if cache is None else cache
+    if "names" not in cache:
+        cache["names"] = body_names(compiled)
+    bodies, names = cache["names"]
     frames = [f"{sl}/{n}" for n in names]
     if lines is None:
         lines = road_lines(compiled, road, tr.control_step, speed)
     shift = speed * ticks * tr.control_step
     values = np.hstack([poses.reshape(len(ticks), len(bodies) * 7), -shift[:, None]])
-    cache = {} if cache is None else cache
-    tf = _transforms(frames, f"{sl}/road", values, times_ns, cache.setdefault("tf", {}))
-    deletion = SceneUpdate()
-    deletion.deletions.add().type = SceneEntityDeletion.Type.ALL
-    stamp = deletion.deletions[0].timestamp
-
-    def make_deletion(_, time_ns: int) -> bytes:
-        stamp.seconds, stamp.nanos = divmod(time_ns, 1_000_000_000)
-        return deletion.SerializeToString()
-
-    deletions = copies(make_deletion, np.zeros((len(ticks), 0)), times_ns, stamps=1,
-                       templates=cache.setdefault("deletion", {}))
+    stamped = _timestamps(times_ns)   # once for both stamped messages
+    if "tf make" not in cache:   # the messages' makers: built once, run once per template
+        cache["tf make"] = _transforms_maker(frames, f"{sl}/road")
+        cache["deletion make"] = _deletion_maker()
+        cache["arrows make"] = _arrows_maker(compiled, probes, sl, bodies, names)
+    make, stamps = cache["tf make"]
+    tf = copies(make, values, times_ns, stamps=stamps, templates=cache.setdefault("tf", {}), stamped=stamped)
+    deletions = copies(cache["deletion make"], np.zeros((len(ticks), 0)), times_ns, stamps=1,
+                       templates=cache.setdefault("deletion", {}), stamped=stamped)
     N = tr.command.shape[1]
     k_in = np.minimum(ticks, max(N - 1, 0))   # the last tick has no inputs: show the one before
     airborne = (tr.tyre_force[i][k_in] <= 0) if N else np.zeros((len(ticks), len(probes.tyre_actuator)), bool)
@@ -387,7 +391,7 @@ def build(compiled, probes, tr, i: int, sl: str, ticks: np.ndarray, times_ns: li
         cache["bodies"] = _geometries(compiled, probes, bodies, frames)
     bodies_part = _bodies(*cache["bodies"], airborne)
     force = np.nan_to_num(tr.strut_force[i][k_in] if N else np.zeros((len(ticks), len(probes.strut_actuator))))
-    arrows = _arrows(compiled, probes, sl, bodies, names, force, cache.setdefault("arrows", {}))
+    arrows = _arrows(compiled, probes, cache["arrows make"], force, cache.setdefault("arrows", {}))
     if "road" not in cache:
         cache["road"] = road_entities(lines, sl)
     road_part = _road_windows(cache["road"], shift)
@@ -395,10 +399,10 @@ def build(compiled, probes, tr, i: int, sl: str, ticks: np.ndarray, times_ns: li
     return Scene(tf=tf, scene=scene, lines=lines)
 
 
-def _transforms(frames: list[str], road_frame: str, values: np.ndarray, times_ns: list[int],
-                templates: dict) -> list[bytes]:
-    """``FrameTransforms`` per row of ``values`` (each body's x, y, z, qw, qx, qy, qz, then the road
-    frame's x): every body's frame, then the road's, children of ``world``."""
+def _transforms_maker(frames: list[str], road_frame: str) -> tuple[Callable[[list[float], int], bytes], int]:
+    """The maker (for :func:`copies`) of a ``FrameTransforms`` from a row of values (each body's x, y, z,
+    qw, qx, qy, qz, then the road frame's x): every body's frame, then the road's, children of
+    ``world``; and its number of timestamps."""
     tf = FrameTransforms()
     stamps, fields = [], []
     for f in frames + [road_frame]:
@@ -419,7 +423,20 @@ def _transforms(frames: list[str], road_frame: str, values: np.ndarray, times_ns
         road_translation.x = v[7 * nb]
         return tf.SerializeToString()
 
-    return copies(make, values, times_ns, stamps=len(stamps), templates=templates)
+    return make, len(stamps)
+
+
+def _deletion_maker() -> Callable[[list[float], int], bytes]:
+    """The maker of a ``SceneUpdate`` deleting every entity (``SceneEntityDeletion`` ALL) at its time."""
+    deletion = SceneUpdate()
+    deletion.deletions.add().type = SceneEntityDeletion.Type.ALL
+    stamp = deletion.deletions[0].timestamp
+
+    def make(_, time_ns: int) -> bytes:
+        stamp.seconds, stamp.nanos = divmod(time_ns, 1_000_000_000)
+        return deletion.SerializeToString()
+
+    return make
 
 
 def _geometries(compiled, probes, bodies: list[int], frames: list[str]) -> tuple[bytes, list]:
@@ -453,10 +470,9 @@ def _bodies(static_part: bytes, wheels: list, airborne: np.ndarray) -> list[byte
     return out
 
 
-def _arrows(compiled, probes, sl: str, bodies: list[int], names: list[str], force: np.ndarray,
-            templates: dict) -> list[bytes]:
-    """Per frame, an arrow per strut: length by ``force`` (frames x struts), up for a positive force,
-    coloured by :func:`_force_colors`."""
+def _arrows_maker(compiled, probes, sl: str, bodies: list[int], names: list[str]) -> Callable[[list[float], int], bytes]:
+    """The maker of the struts' arrows (a ``SceneUpdate``) from a row of 9 values per strut (shaft
+    length, orientation x, y, z, w, colour r, g, b, a)."""
     m = compiled.model
     arrows = SceneUpdate()
     prims = []
@@ -470,14 +486,6 @@ def _arrows(compiled, probes, sl: str, bodies: list[int], names: list[str], forc
         prim.pose.position.y = y
         prim.shaft_diameter, prim.head_length, prim.head_diameter = 0.02, 0.04, 0.05
         prims.append(prim)
-    limit = probes.force_limit
-    static_load = float(np.abs(compiled.feedforward).max()) if len(compiled.feedforward) else 0.0
-    scale = limit or 2.0 * static_load or DEFAULT_FORCE_SCALE   # without a limit: the static load at half length
-    rows = force.shape[0]
-    values = np.empty((rows, len(prims), 9))
-    values[:, :, 0] = ARROW_LENGTH * np.minimum(np.abs(force) / scale, 2.0)
-    values[:, :, 1:5] = np.where((force >= 0)[:, :, None], _UP, _DOWN)
-    values[:, :, 5:] = _force_colors(force, limit)
 
     def make(v: list[float], _) -> bytes:
         for a, prim in enumerate(prims):
@@ -485,7 +493,21 @@ def _arrows(compiled, probes, sl: str, bodies: list[int], names: list[str], forc
             prim.shaft_length, o.x, o.y, o.z, o.w, c.r, c.g, c.b, c.a = v[9 * a:9 * a + 9]
         return arrows.SerializeToString()
 
-    return copies(make, values.reshape(rows, 9 * len(prims)), [0] * rows, stamps=0, templates=templates)
+    return make
+
+
+def _arrows(compiled, probes, make, force: np.ndarray, templates: dict) -> list[bytes]:
+    """Per frame, an arrow per strut (``make``: :func:`_arrows_maker`): length by ``force`` (frames x
+    struts), up for a positive force, coloured by :func:`_force_colors`."""
+    limit = probes.force_limit
+    static_load = float(np.abs(compiled.feedforward).max()) if len(compiled.feedforward) else 0.0
+    scale = limit or 2.0 * static_load or DEFAULT_FORCE_SCALE   # without a limit: the static load at half length
+    rows, struts = force.shape
+    values = np.empty((rows, struts, 9))
+    values[:, :, 0] = ARROW_LENGTH * np.minimum(np.abs(force) / scale, 2.0)
+    values[:, :, 1:5] = np.where((force >= 0)[:, :, None], _UP, _DOWN)
+    values[:, :, 5:] = _force_colors(force, limit)
+    return copies(make, values.reshape(rows, 9 * struts), [0] * rows, stamps=0, templates=templates)
 
 
 def _strut_sides(probes) -> list[float]:
@@ -570,11 +592,14 @@ def _keep(h: np.ndarray, stride: int) -> np.ndarray:
     return np.r_[idx[0], idx[1:-1][bend], idx[-1]]
 
 
-def poses(compiled, tr, i: int, ticks: np.ndarray, data: mujoco.MjData | None = None) -> np.ndarray:
+def poses(compiled, tr, i: int, ticks: np.ndarray, data: mujoco.MjData | None = None,
+          bodies: list[int] | None = None) -> np.ndarray:
     """``(len(ticks), bodies, 7)`` world position and quaternion (w, x, y, z) of each shown body,
-    the road patches at the road's height; ``data``: an ``MjData`` of the model to use (it is overwritten)."""
+    the road patches at the road's height; ``data``: an ``MjData`` of the model to use (it is overwritten);
+    ``bodies``: :func:`body_names`' bodies, if known."""
     m = compiled.model
-    bodies, _ = body_names(compiled)   # every body but the world: 1..nbody - 1
+    if bodies is None:
+        bodies, _ = body_names(compiled)   # every body but the world: 1..nbody - 1
     d = mujoco.MjData(m) if data is None else data
     out = np.zeros((len(ticks), len(bodies), 7))
     qpos = tr.qpos[i][ticks]   # a copy
@@ -585,16 +610,16 @@ def poses(compiled, tr, i: int, ticks: np.ndarray, data: mujoco.MjData | None = 
         kinematics(m, d)
         out[j, :, :3] = xpos[1:]
         out[j, :, 3:] = xquat[1:]
-    h = road_heights(compiled, tr, i)
+    h = road_heights_at(compiled, tr, i, ticks)
     for r, mocap in enumerate(compiled.road_mocap):   # road patches follow the road height
-        if mocap < 0 or not len(h):
+        if mocap < 0:
             continue
         b = int(np.flatnonzero(m.body_mocapid == mocap)[0])
         if b not in bodies:
             continue
         jb = bodies.index(b)
         out[:, jb, :3] = compiled.road_base[r]
-        out[:, jb, 2] += h[ticks, r]
+        out[:, jb, 2] += h[:, r]
         out[:, jb, 3:] = [1.0, 0.0, 0.0, 0.0]
     return np.nan_to_num(out)
 
@@ -602,9 +627,14 @@ def poses(compiled, tr, i: int, ticks: np.ndarray, data: mujoco.MjData | None = 
 def road_heights(compiled, tr, i: int) -> np.ndarray:
     """``(N + 1, corners)`` the road's height under each wheel of simulation ``i`` at every tick
     (the bench's plate where the road drives a damper: its actuator state)."""
+    return road_heights_at(compiled, tr, i, np.arange(tr.qpos.shape[1]))
+
+
+def road_heights_at(compiled, tr, i: int, ticks: np.ndarray) -> np.ndarray:
+    """:func:`road_heights` at ``ticks`` only, ``(len(ticks), corners)``."""
     if compiled.name == "quanser-bench":
-        return tr.act[i][:, :1]
+        return tr.act[i][ticks, :1]
     n_in = tr.road.shape[0]
     if not n_in:
-        return np.zeros((tr.qpos.shape[1], tr.road.shape[1]))
-    return tr.road[np.minimum(np.arange(tr.qpos.shape[1]), n_in - 1)]
+        return np.zeros((len(ticks), tr.road.shape[1]))
+    return tr.road[np.minimum(ticks, n_in - 1)]

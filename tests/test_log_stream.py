@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import os
 import subprocess
+import sys
 import threading
 from pathlib import Path
 
@@ -42,7 +43,9 @@ def _leftovers(folder: Path) -> list[str]:
 def test_the_cli_streams_write_runs_bytes(name, duration, engine, tmp_path, capsys):
     path = _shipped(name, tmp_path, duration)
     streamed = tmp_path / "streamed.mcap"
+    interval = sys.getswitchinterval()
     assert main(["run", str(path), "-q", "-o", str(streamed)]) in (0, 1)
+    assert sys.getswitchinterval() == interval   # the streamed log's, restored
     assert f"wrote {streamed} (logging " in capsys.readouterr().out
     s = load_scenario(path)
     r, tr = run(s)
@@ -82,13 +85,13 @@ def test_an_unfinished_stream_leaves_the_previous_file_and_no_thread(tmp_path):
     r = build_run(s)
     out = tmp_path / "run.mcap"
     out.write_bytes(b"previous")
-    before = set(threading.enumerate())
+    before, interval = set(threading.enumerate()), sys.getswitchinterval()
     with pytest.raises(RuntimeError, match="boom"):
         with StreamedLog(out, s, r) as streamed:
             r.simulate(on_chunk=streamed, chunk=0.02)
             raise RuntimeError("boom")   # e.g. the metrics failed: no log
     assert out.read_bytes() == b"previous" and _leftovers(tmp_path) == []
-    assert set(threading.enumerate()) <= before
+    assert set(threading.enumerate()) <= before and sys.getswitchinterval() == interval
 
 
 def test_a_full_disk_while_streaming_is_one_line_and_nothing_on_stderr(tmp_path, capfd):
