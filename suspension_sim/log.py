@@ -699,7 +699,8 @@ def record(scenario, run, trajectories: Trajectories, metrics=None, ticks: tuple
                                                   for k, v in params.items()}))
     if metrics:
         rec.metadata.append(("metrics", {sl: json.dumps(m.to_json()) for sl, m in zip(slugs, metrics)}))
-    rec.attachments = _attachments(scenario, run, with_model=True)
+    known = None if reuse is None else reuse.get("attachments")
+    rec.attachments = _attachments(scenario, run, with_model=True) if known is None else known
     return rec
 
 
@@ -752,6 +753,12 @@ class ChunkedRecording:
         self.sent = 0      # ticks recorded
         self.reuse: dict = {}
 
+    def prepare(self) -> None:
+        """What the log holds that the run does not change, asked now (the attachments, the MJCF
+        among them: 20-45 ms; package versions and git revision), so that :meth:`rest` does not."""
+        _head(self.scenario, None)
+        self.reuse["attachments"] = _attachments(self.scenario, self.run, with_model=True)
+
     def new(self, trajectories: Trajectories) -> Recording | None:
         """The messages of the ticks not yet recorded whose inputs the run so far holds (all but its
         last tick, whose messages need the next sample); None if there are none."""
@@ -795,15 +802,22 @@ class StreamedLog:
         self.chunks = ChunkedRecording(scenario, run)
         self.samples = scenario.loop.samples
         self.every = max(1, -(-self.samples // self.PIECES))   # ticks
-        self._writer = LogWriter(path)
         self._logs: list | None = None
         self._queue: queue.SimpleQueue = queue.SimpleQueue()
         self._error: BaseException | None = None
         self._abandoned = threading.Event()
-        self._switch = sys.getswitchinterval()
-        sys.setswitchinterval(min(self._switch, self.SWITCH_INTERVAL))
-        self._thread = threading.Thread(target=self._work, name="suspension-sim log", daemon=True)
-        self._thread.start()
+        self._switch: float | None = None
+        self._writer = LogWriter(path)
+        try:
+            self._thread = threading.Thread(target=self._work, name="suspension-sim log", daemon=True)
+            self._switch = sys.getswitchinterval()
+            sys.setswitchinterval(min(self._switch, self.SWITCH_INTERVAL))
+            self._thread.start()
+        except BaseException:   # an interrupt before the caller owns this: no temporary file, no thread
+            if self._switch is not None:
+                sys.setswitchinterval(self._switch)
+            self._writer.abandon()
+            raise
 
     def __call__(self, trajectories: Trajectories) -> None:
         self._queue.put(trajectories)
@@ -817,7 +831,7 @@ class StreamedLog:
 
     def _work(self) -> None:
         try:
-            _head(self.chunks.scenario, None)   # what a process asks once (versions, git), while the run runs
+            self.chunks.prepare()   # while the run runs
         except Exception:   # noqa: BLE001 - asked again, and raised, by finish()
             pass
         while (trajectories := self._next()) is not None:
