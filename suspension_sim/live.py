@@ -432,7 +432,11 @@ class SignalsRelay:
         self.channel = server.channel(CAMPAIGN_SIGNALS_TOPIC, CAMPAIGN_SIGNALS_MESSAGE,
                                       campaign_signals_schema(list(self.fields), self.simulations))
         self.key = os.urandom(32)
-        self.listener = Listener(family="AF_UNIX", authkey=self.key)
+        try:
+            self.listener = Listener(family="AF_UNIX", authkey=self.key)   # in a private temporary folder
+        except OSError as exc:
+            raise SuspensionSimError(f"cannot open the socket the workers send their signals to ({exc})",
+                                     key="--live-signals") from None
         self.slots: dict[int, int] = {}
         self.lock = threading.Lock()
         self.closing = threading.Event()
