@@ -6,16 +6,10 @@ For each scenario (default: the paper's 15 s bench experiment and the full
 car's ±50% bump, 17 simulations), in the same process, best of ``--repeat``:
 
 * ``run``: the run alone (``build_run`` and ``simulate``, no hook);
-* ``streamed``: the run with its log written while it runs, as
-  ``suspension-sim run`` does it (:class:`~suspension_sim.log.StreamedLog`
-  as the runner's ``on_chunk`` hook, a writer thread, then ``finish``: the
-  last ticks, metadata, attachments, the fsync and the rename); the metrics
-  (not the log's work) are computed beforehand.  ``added`` is
-  (streamed - run) / run, the target's measure.  The overlap needs a second
-  idle core: on one core (or a busy machine) the added time tends to ``log``;
-* ``log``: the sequential ``log.write_run`` after the run, its time / run:
-  the log's whole CPU cost (``foxglove.*`` messages built with
-  ``foxglove-schemas-protobuf``, written through ``foxglove-sdk``);
+* ``log``: ``log.write_run`` after the run, as ``suspension-sim run`` writes
+  it, its time / run: the target's measure (``foxglove.*`` messages built
+  with ``foxglove-schemas-protobuf``, written through ``foxglove-sdk``, the
+  fsync and the rename);
 * ``mcap``: the same messages written with the ``mcap`` package's
   ``Writer`` (its public ``add_message``), LZ4 chunks as above;
 * ``sdk-typed``: the SDK's typed path: every ``foxglove.*`` message built as
@@ -26,8 +20,7 @@ car's ±50% bump, 17 simulations), in the same process, best of ``--repeat``:
   the time is the SDK's construction, encoding and writing.
 
 What a process asks once (package versions, git revision) is asked again
-for each repeat, as by ``suspension-sim run``, which writes one log.  The
-streamed file is checked to be byte for byte the sequential one.  Every
+for each repeat, as by ``suspension-sim run``, which writes one log.  Every
 variant writes the whole file (metadata and attachments included).  Last,
 the signals alone: ``pack`` (the shipped numpy packing of every tick's
 message, each simulation's signals in it) against ``pb class`` (a
@@ -55,7 +48,7 @@ from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 from mcap.writer import CompressionType, Writer
 
 from suspension_sim import log, metrics
-from suspension_sim.log import (SIGNALS_TOPIC, StreamedLog, pack_run_signals, record, unpack_run_signals,
+from suspension_sim.log import (SIGNALS_TOPIC, pack_run_signals, record, unpack_run_signals,
                                 write_run)
 from suspension_sim.model import probes
 from suspension_sim.scenario import build_run, load_scenario
@@ -181,17 +174,6 @@ def run_alone(s) -> tuple[float, object, object]:
     return time.perf_counter() - start, r, tr
 
 
-def run_streamed(s, path: Path, table) -> float:
-    """The run with its log streamed, as ``suspension-sim run`` writes it (``table``: its metrics, known)."""
-    _fresh_process()
-    start = time.perf_counter()
-    r = build_run(s)
-    with StreamedLog(path, s, r) as streamed:
-        tr = r.simulate(on_chunk=streamed)
-        streamed.finish(tr, table)
-    return time.perf_counter() - start
-
-
 def _load() -> str:
     return "load average " + " ".join(f"{x:.2f}" for x in os.getloadavg()) + f" on {os.cpu_count()} cores"
 
@@ -202,24 +184,21 @@ def main() -> None:
     p.add_argument("--repeat", type=int, default=2)
     args = p.parse_args()
     print(_load(), flush=True)
-    print(f"{'scenario':<24} {'sims':>5} {'run s':>7} {'streamed s':>10} {'added':>7}  (target <= 25%)"
-          f" {'log s':>7} {'log/run':>8} {'MB':>6} {'mcap s':>7} {'sdk-typed s':>11} {'pack s':>7} {'pb class s':>10}")
+    print(f"{'scenario':<24} {'sims':>5} {'run s':>7} {'log s':>7} {'log/run':>8}  (target <= 25%)"
+          f" {'MB':>6} {'mcap s':>7} {'sdk-typed s':>11} {'pack s':>7} {'pb class s':>10}")
     for path in args.scenarios:
         s = load_scenario(path)
-        runs, streams, logs, mcaps, typed = [], [], [], [], []
+        runs, logs, mcaps, typed = [], [], [], []
         with tempfile.TemporaryDirectory() as tmp:
-            out, streamed = Path(tmp) / "run.mcap", Path(tmp) / "streamed.mcap"
+            out = Path(tmp) / "run.mcap"
             for repeat in range(args.repeat):
                 seconds, r, tr = run_alone(s)
                 runs.append(seconds)
                 table = metrics.compute(tr, [probes(m) for m in r.models])
-                streams.append(run_streamed(s, streamed, table))
                 _fresh_process()
                 start = time.perf_counter()
                 write_run(out, s, r, tr, table)
                 logs.append(time.perf_counter() - start)
-                if streamed.read_bytes() != out.read_bytes():
-                    raise SystemExit(f"{s.name}: the streamed log differs from write_run's")
                 size = out.stat().st_size / 1e6
                 start = time.perf_counter()
                 write_with_mcap(Path(tmp) / "mcap.mcap", record(s, r, tr, table))
@@ -232,11 +211,11 @@ def main() -> None:
                 write_with_sdk_typed(Path(tmp) / "typed.mcap", rec, ticks)
                 typed.append(setup + time.perf_counter() - start)
         pack, pb = signals_alternatives(record(s, r, tr, table))
-        run_s, streamed_s, log_s = min(runs), min(streams), min(logs)
-        print(f"{s.name:<24} {tr.nsim:5d} {run_s:7.2f} {streamed_s:10.2f} {(streamed_s - run_s) / run_s:7.1%}"
-              f"                 {log_s:7.2f} {log_s / run_s:8.1%} {size:6.1f} {min(mcaps):7.2f} {min(typed):11.2f}"
+        run_s, log_s = min(runs), min(logs)
+        print(f"{s.name:<24} {tr.nsim:5d} {run_s:7.2f} {log_s:7.2f} {log_s / run_s:8.1%}"
+              f"                 {size:6.1f} {min(mcaps):7.2f} {min(typed):11.2f}"
               f" {pack:7.2f} {pb:10.2f}", flush=True)
-        print(f"{'':<24} runs {' '.join(f'{x:.3f}' for x in runs)}; streamed {' '.join(f'{x:.3f}' for x in streams)};"
+        print(f"{'':<24} runs {' '.join(f'{x:.3f}' for x in runs)};"
               f" log {' '.join(f'{x:.3f}' for x in logs)}", flush=True)
     print(_load(), flush=True)
 

@@ -5,12 +5,12 @@ WebSocket protocol through the SDK's server (``foxglove.start_server``, on a
 context of its own, loopback by default) while the simulation runs: the
 runner hands each chunk of newly simulated samples (about ``CHUNK`` of
 simulated time) to :class:`RunStream` (its ``on_chunk`` hook), which turns
-them into the log's own messages (:class:`suspension_sim.log.ChunkedRecording`,
-as the streamed log does) and publishes them at X times real time (simulated
+them into the log's own messages (:class:`suspension_sim.log.ChunkedRecording`)
+and publishes them at X times real time (simulated
 time against wall time), with the server's clock at simulated time.  Pacing
 the stream paces the run.  The first chunk waits for a client to subscribe.
-After the run, the log's last ticks (whose messages need the finished run)
-are written and follow.
+After the run, the log is written and the last ticks (whose messages need
+the finished run) follow.
 
 Ctrl-C ends the stream: the server stops, the run goes on unpaced to its
 end, the log is whole, and the command exits with 130 after one line saying

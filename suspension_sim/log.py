@@ -42,22 +42,19 @@ Schema) and 2 are still read.
 Log time is simulation time: 0 ns is t = 0 (never wall-clock time).
 Messages are built off the simulation loop: :func:`record` builds them for
 every sink (this file, :mod:`.live`), after the run (:func:`write_run`) or
-chunk by chunk while it runs (:class:`ChunkedRecording`): ``suspension-sim
-run`` writes its log with :class:`StreamedLog`, from a thread of its own,
-while the simulation's next chunk runs; the bytes are :func:`write_run`'s.
+chunk by chunk while it runs (:class:`ChunkedRecording`, for the live
+view).  ``suspension-sim run`` writes its log after the run: written while
+the run ran, from a thread of its own, the log was measured no cheaper on
+two cores (README, "logging's share").
 """
 from __future__ import annotations
 
 import contextlib
 import functools
 import json
-import queue
 import re
 import struct
 import subprocess
-import sys
-import threading
-import time
 import zlib
 from collections.abc import Iterator
 from dataclasses import dataclass, field
@@ -699,8 +696,7 @@ def record(scenario, run, trajectories: Trajectories, metrics=None, ticks: tuple
                                                   for k, v in params.items()}))
     if metrics:
         rec.metadata.append(("metrics", {sl: json.dumps(m.to_json()) for sl, m in zip(slugs, metrics)}))
-    known = None if reuse is None else reuse.get("attachments")
-    rec.attachments = _attachments(scenario, run, with_model=True) if known is None else known
+    rec.attachments = _attachments(scenario, run, with_model=True)
     return rec
 
 
@@ -746,18 +742,12 @@ class ChunkedRecording:
     """A run's log content chunk by chunk, as the runner reports the run (its ``on_chunk`` hook):
     :meth:`new` the messages of the ticks the run so far has finished, :meth:`rest` the rest once it has
     ended (the last ticks, metadata and attachments).  Their messages, in order, are :func:`record`'s on
-    the finished run (the live view and the streamed log both build theirs here)."""
+    the finished run (the live view builds its messages here)."""
 
     def __init__(self, scenario, run):
         self.scenario, self.run = scenario, run
         self.sent = 0      # ticks recorded
         self.reuse: dict = {}
-
-    def prepare(self) -> None:
-        """What the log holds that the run does not change, asked now (the attachments, the MJCF
-        among them: 20-45 ms; package versions and git revision), so that :meth:`rest` does not."""
-        _head(self.scenario, None)
-        self.reuse["attachments"] = _attachments(self.scenario, self.run, with_model=True)
 
     def new(self, trajectories: Trajectories) -> Recording | None:
         """The messages of the ticks not yet recorded whose inputs the run so far holds (all but its
@@ -776,139 +766,6 @@ class ChunkedRecording:
                      reuse=self.reuse)
         self.sent = N + 1
         return rec
-
-
-class StreamedLog:
-    """A run's log written while the run goes on: the runner's ``on_chunk`` hook, then :meth:`finish`.
-
-    The hook only queues the run so far; a thread of its own turns each chunk's new ticks into the
-    log's messages (:class:`ChunkedRecording`) and writes them, while the simulation's next chunk runs
-    (the compiled loop releases the GIL).  :meth:`finish` writes the last ticks, the metadata and the
-    attachments and renames the file into place: the same bytes as :func:`write_run` after the run.
-    As a context manager: left without :meth:`finish` (an error, an interrupt, nothing to log), no
-    file is written and the previous one is untouched.
-    """
-
-    YIELD = 0.001   # s, see _next
-    PIECES = 8      # the log's chunks per run, about (plus the runner's in the last eighth): see _due
-    # s: the interpreter's switch interval while the log is streamed (Python's default: 5 ms), restored
-    # after.  The runner's threads take the GIL at each chunk's start and end (to start the C loop, to
-    # hand back its result); while this thread holds it each waits up to the interval.  Measured
-    # (benchmarks/log_overhead.py's streamed run, load average 4-5 on 2 cores): 5 ms added 51% to the
-    # bench's run and 57% to the full car's, 0.1 ms 26% and 40%.
-    SWITCH_INTERVAL = 1e-4
-
-    def __init__(self, path: str | Path, scenario, run):
-        self.chunks = ChunkedRecording(scenario, run)
-        self.samples = scenario.loop.samples
-        self.every = max(1, -(-self.samples // self.PIECES))   # ticks
-        self._logs: list | None = None
-        self._queue: queue.SimpleQueue = queue.SimpleQueue()
-        self._error: BaseException | None = None
-        self._abandoned = threading.Event()
-        self._switch: float | None = None
-        self._writer = LogWriter(path)
-        try:
-            self._thread = threading.Thread(target=self._work, name="suspension-sim log", daemon=True)
-            self._switch = sys.getswitchinterval()
-            sys.setswitchinterval(min(self._switch, self.SWITCH_INTERVAL))
-            self._thread.start()
-        except BaseException:   # an interrupt before the caller owns this: no temporary file, no thread
-            if self._switch is not None:
-                sys.setswitchinterval(self._switch)
-            self._writer.abandon()
-            raise
-
-    def __call__(self, trajectories: Trajectories) -> None:
-        self._queue.put(trajectories)
-
-    def __enter__(self) -> "StreamedLog":
-        return self
-
-    def __exit__(self, kind, exc, tb) -> None:
-        if self._writer is not None:   # not finished
-            self.abandon()
-
-    def _work(self) -> None:
-        try:
-            self.chunks.prepare()   # while the run runs
-        except Exception:   # noqa: BLE001 - asked again, and raised, by finish()
-            pass
-        while (trajectories := self._next()) is not None:
-            if not self._due(trajectories.command.shape[1]):
-                continue
-            if self._error is None and not self._abandoned.is_set():
-                try:
-                    self._write(self.chunks.new(trajectories))
-                except BaseException as exc:   # noqa: BLE001 - raised in the caller's thread by finish()
-                    self._error = exc
-
-    def _next(self) -> Trajectories | None:
-        """The newest run so far (its ticks hold those of the chunks queued before it, whose messages
-        are the same built from it), or None once :meth:`finish` or :meth:`abandon` asked to stop.
-
-        It waits ``YIELD`` s first: the chunk is reported just before the runner starts the next one,
-        whose threads then take the GIL in turn to start; this thread holding it there would delay
-        each by up to the interpreter's switch interval (5 ms)."""
-        item = self._queue.get()
-        if item is not None and self._due(item.command.shape[1]):
-            time.sleep(self.YIELD)
-        while True:
-            try:
-                newer = self._queue.get_nowait()
-            except queue.Empty:
-                return item
-            if newer is None:   # the end: this item first
-                self._queue.put(None)
-                return item
-            item = newer
-
-    def _due(self, k1: int) -> bool:
-        """Whether the run so far, to tick ``k1``, is worth its messages now: a chunk's messages cost a
-        fixed part per simulation (~1 ms), so at least ``every`` new ticks; in the run's last ``every``
-        ticks any (what is left when the run ends is written after it, while nothing else runs)."""
-        return k1 - self.chunks.sent >= self.every or k1 >= self.samples - self.every
-
-    def _write(self, rec: Recording | None) -> None:
-        if rec is None:
-            return
-        if self._logs is None:
-            self._logs = [self._writer.channel(t.topic, t.schema_name, t.schema).log for t in rec.topics]
-        rec.send(self._logs)
-
-    def _join(self) -> None:
-        self._queue.put(None)
-        self._thread.join()
-        if self._switch is not None:
-            sys.setswitchinterval(self._switch)
-            self._switch = None
-
-    def finish(self, trajectories: Trajectories, metrics=None) -> Recording:
-        """Wait for the chunks' messages, write the rest, rename the file into place; return the rest
-        (:meth:`ChunkedRecording.rest`: the live view's last ticks)."""
-        self._join()   # an interrupt here: the with block's end abandons the file
-        writer = self._writer
-        with writer:   # a failed write is one line; anything else leaves no file
-            if self._error is not None:
-                raise self._error
-            rest = self.chunks.rest(trajectories, metrics)
-            self._write(rest)
-            for name, data in rest.metadata:
-                writer.metadata(name, data)
-            for name, media_type, data in rest.attachments:
-                writer.attach(name, media_type, data)
-        self._writer = None
-        return rest
-
-    def abandon(self) -> None:
-        """No file: the thread stops after its chunk, the temporary file goes."""
-        self._abandoned.set()
-        try:
-            self._join()
-        finally:
-            writer, self._writer = self._writer, None
-            if writer is not None:
-                writer.abandon()
 
 
 def write_recording(path: str | Path, rec: Recording) -> Path:

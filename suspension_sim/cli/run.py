@@ -7,7 +7,7 @@ import time
 from pathlib import Path
 
 from .. import live, metrics
-from ..log import StreamedLog, write_failure
+from ..log import record, write_failure, write_recording
 from ..model import probes
 from ..runner import ENGINES
 from ..scenario import build_run, load_scenario
@@ -49,37 +49,36 @@ def run(args) -> int:
 
 
 def _simulate_and_log(args, scenario, r, output: Path, stream) -> int:
-    with StreamedLog(output, scenario, r) as log:   # written while the run runs; no file unless finished
-        start = time.perf_counter()
-        progress = _progress() if not args.quiet and sys.stderr.isatty() and stream is None else None
+    start = time.perf_counter()
+    progress = _progress() if not args.quiet and sys.stderr.isatty() and stream is None else None
+    try:
+        tr = r.simulate(progress=progress, engine=args.engine, on_chunk=stream,
+                        chunk=live.CHUNK if stream is not None else None)
+    except Exception as exc:   # still leave a log saying why, then fail as before
         try:
-            tr = r.simulate(progress=progress, engine=args.engine, on_chunk=_each_chunk(log, stream),
-                            chunk=live.CHUNK if stream is not None else None)
-        except Exception as exc:   # still leave a log saying why, then fail as before
-            log.abandon()
-            try:
-                write_failure(output, scenario, f"{type(exc).__name__}: {exc}".splitlines()[0], r)
-                print(f"\nwrote {output} (the run failed: {type(exc).__name__})", file=sys.stderr)
-            except Exception:
-                pass
-            raise
-        seconds = time.perf_counter() - start
-        if progress is not None:
-            print(file=sys.stderr)
-        if tr.interrupted and tr.command.shape[1] == 0:   # stopped before the first sample: nothing to log
-            raise KeyboardInterrupt
-        table = metrics.compute(tr, [probes(m) for m in r.models])
-        start = time.perf_counter()
-        rest = log.finish(tr, table)   # before printing: a reader that leaves early costs no log
-        logging = time.perf_counter() - start
+            write_failure(output, scenario, f"{type(exc).__name__}: {exc}".splitlines()[0], r)
+            print(f"\nwrote {output} (the run failed: {type(exc).__name__})", file=sys.stderr)
+        except Exception:
+            pass
+        raise
+    seconds = time.perf_counter() - start
+    if progress is not None:
+        print(file=sys.stderr)
+    if tr.interrupted and tr.command.shape[1] == 0:   # stopped before the first sample: nothing to log
+        raise KeyboardInterrupt
+    table = metrics.compute(tr, [probes(m) for m in r.models])
+    start = time.perf_counter()
+    rec = record(scenario, r, tr, table)
+    write_recording(output, rec)   # before printing: a reader that leaves early costs no log
+    logging = time.perf_counter() - start
     controller = r.controller.name + (f" (bound {r.artifact.bound:.6g})" if r.artifact else "")
     paced = " (paced by the live view)" if stream is not None and not stream.stopped.is_set() else ""
     print(f"{scenario.name}: {tr.nsim} simulation(s), controller {controller}, road {r.road.describe().get('kind', '?')}, "
           f"{seconds:.2f} s wall{paced} ({tr.engine} engine)")
     print(metrics.format_table(table))
-    print(f"wrote {output} (logging {logging:.2f} s after the run)", flush=True)
+    print(f"wrote {output} (logging {logging:.2f} s)", flush=True)
     if stream is not None:
-        stream.finish(rest)
+        stream.finish(rec)
     if args.json:
         out = write_text(args.json, json.dumps({"scenario": scenario.name,
                                                 "simulations": [m.to_json() for m in table]}, indent=1) + "\n")
@@ -88,17 +87,6 @@ def _simulate_and_log(args, scenario, r, output: Path, stream) -> int:
         print("error: interrupted (the log holds what was simulated)", file=sys.stderr)
         return 130
     return 0 if all(m.ok for m in table) else 1
-
-
-def _each_chunk(log, stream):
-    """The runner's ``on_chunk``: the log's (it only queues the chunk), then the live view's (it paces)."""
-    if stream is None:
-        return log
-
-    def on_chunk(trajectories) -> None:
-        log(trajectories)
-        stream(trajectories)
-    return on_chunk
 
 
 def check_imported(r, strict: bool, say) -> None:
