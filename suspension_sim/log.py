@@ -289,7 +289,6 @@ class LogWriter:
     protobuf, with the schema given by name and serialized ``FileDescriptorSet``.
     The SDK writes to a temporary file (:class:`_Sink`), renamed into place
     when the writer closes: the log is complete, or the previous file is left.
-    Any thread may log to its channels.
     """
 
     def __init__(self, path: str | Path):
