@@ -165,6 +165,7 @@ def _fresh_process() -> None:
     """Forget what a process asks once (package versions, git revision), as a new ``suspension-sim run``."""
     log._installed_versions.cache_clear()
     log.git_revision.cache_clear()
+    log._git_status.cache_clear()
 
 
 def run_alone(s) -> tuple[float, object, object]:

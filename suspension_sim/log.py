@@ -160,12 +160,37 @@ def _size(n: int) -> int:
 def _pack_rows(a: np.ndarray) -> np.ndarray:
     """Rows of ``a`` (ticks x fields) as ``(ticks, bytes)`` uint8: each row a message of double fields."""
     rows, n = a.shape
-    rec = np.empty((rows, _size(n)), np.uint8)
-    for lo, count, at, tags in _blocks(n):
-        block = _view(rec, at, count, tags.shape[1])
-        block["k"] = tags
-        block["v"] = a[:, lo:lo + count]
+    rec = np.tile(_template(1, n, False), (rows, 1))
+    _write_values(rec, 0, a)
     return rec
+
+
+def _write_values(rec: np.ndarray, at: int, a: np.ndarray) -> None:
+    """Write ``a`` (ticks x fields) as the values of the message of double fields at byte ``at`` of each
+    row of ``rec`` (its tags already there)."""
+    for lo, count, offset, tags in _blocks(a.shape[1]):
+        _view(rec, at + offset, count, tags.shape[1])["v"] = a[:, lo:lo + count]
+
+
+@functools.cache   # a pure function of the layout
+def _template(nsim: int, n: int, run: bool) -> np.ndarray:
+    """One row of :func:`_pack_rows` (``run`` False, ``nsim`` 1) or of :func:`pack_run_signals`: every
+    key and length in place, the values zero.  Tiled, then the values written: the keys are not
+    written per row (writing them through the structured view costs more than the values)."""
+    size = _size(n)
+    message = np.zeros(size, np.uint8)
+    for lo, count, at, tags in _blocks(n):
+        _view(message[None], at, count, tags.shape[1])["k"] = tags
+    if not run:
+        message.flags.writeable = False
+        return message
+    total, layout = _run_layout(nsim, n)
+    row = np.empty(total, np.uint8)
+    for head, at in layout:
+        row[at - len(head):at] = head
+        row[at:at + size] = message
+    row.flags.writeable = False
+    return row
 
 
 def _unpack_rows(rec: np.ndarray, n: int) -> np.ndarray:
@@ -211,12 +236,10 @@ def pack_run_signals(a: np.ndarray) -> list[bytes]:
     """``a`` (simulations x ticks x fields) as one Signals message per tick (format 3) holding every
     simulation's SimulationSignals."""
     nsim, rows, n = a.shape
-    total, layout = _run_layout(nsim, n)
-    size = _size(n)
-    rec = np.empty((rows, total), np.uint8)
-    for i, (head, at) in enumerate(layout):
-        rec[:, at - len(head):at] = head
-        rec[:, at:at + size] = _pack_rows(a[i])   # packed contiguous, then copied: faster than in place
+    _, layout = _run_layout(nsim, n)
+    rec = np.tile(_template(nsim, n, True), (rows, 1))
+    for i, (_, at) in enumerate(layout):
+        _write_values(rec, at, a[i])
     return _split(rec)
 
 
@@ -470,19 +493,98 @@ def _version(dist) -> str:
     return dist.version   # an unusual file: the parser's answer
 
 
-@functools.cache   # the code a process runs is the code it imported: asked once (two git calls, ~10 ms)
+@functools.cache   # the code a process runs is the code it imported: asked once
 def git_revision() -> str:
-    """The checkout's commit (``-dirty`` with uncommitted changes to tracked files), or ``unknown``."""
+    """The commit of the checkout this package was imported from (``-dirty`` with uncommitted changes
+    to tracked files), or ``unknown`` (an installed package, or no git)."""
+    return _revision(_git_status())
+
+
+@functools.cache   # started once, early (record() starts it): git runs while the log is built
+def _git_status() -> tuple[Path, subprocess.Popen] | None:
+    """``git status`` started on the checkout holding this package, or None where there is none."""
     root = Path(__file__).resolve().parent.parent
+    return _start_status(root)
+
+
+def _start_status(root: Path) -> tuple[Path, subprocess.Popen] | None:
+    """``git status`` started in ``root`` if ``root`` is a checkout (a ``.git`` there: a folder, or a
+    worktree's file), else None: a package installed inside another project's repository (say a
+    virtual environment in it) is not that project's checkout, and must not report its HEAD."""
+    if not (root / ".git").exists():
+        return None
+    try:
+        return root, subprocess.Popen(["git", "status", "--porcelain", "--untracked-files=no"], cwd=root,
+                                      stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    except OSError:   # no git
+        return None
+
+
+def _revision(status: tuple[Path, subprocess.Popen] | None) -> str:
+    """The commit of ``status``'s checkout, ``-dirty`` if its ``git status`` lists a change."""
+    if status is None:
+        return "unknown"
+    root, process = status
+    try:
+        changes, _ = process.communicate(timeout=5)
+    except subprocess.TimeoutExpired:
+        process.kill()
+        process.communicate()
+        return "unknown"
+    commit = _head_commit(root) if process.returncode == 0 else None
+    if commit is None:
+        return "unknown"
+    return commit + ("-dirty" if changes.strip() else "")
+
+
+def _head_commit(root: Path) -> str | None:
+    """HEAD's commit in checkout ``root``: read from its git folder (HEAD, then the loose or packed
+    ref it names), else asked of ``git rev-parse`` (any other layout, e.g. reftable); None if neither."""
+    try:
+        commit = _read_head(root / ".git")
+    except (OSError, UnicodeDecodeError):
+        commit = None
+    if commit is not None:
+        return commit
     try:
         rev = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True, timeout=5)
-        if rev.returncode != 0:
-            return "unknown"
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=root,
-                               capture_output=True, text=True, timeout=5)
-        return rev.stdout.strip() + ("-dirty" if dirty.stdout.strip() else "")
     except (OSError, subprocess.SubprocessError):
-        return "unknown"
+        return None
+    return rev.stdout.strip() if rev.returncode == 0 and _COMMIT.fullmatch(rev.stdout.strip()) else None
+
+
+_COMMIT = re.compile(r"[0-9a-f]{40}|[0-9a-f]{64}")
+
+
+def _read_head(dot_git: Path) -> str | None:
+    """HEAD's commit from a ``.git`` folder or a worktree's ``.git`` file (``gitdir: <folder>``, its refs
+    in the folder named by its ``commondir``), or None where the layout is not that."""
+    git_dir = dot_git
+    if dot_git.is_file():
+        text = dot_git.read_text().strip()
+        if not text.startswith("gitdir:"):
+            return None
+        git_dir = (dot_git.parent / text[len("gitdir:"):].strip()).resolve()
+    head = (git_dir / "HEAD").read_text().strip()
+    if _COMMIT.fullmatch(head):   # a detached HEAD
+        return head
+    if not head.startswith("ref: refs/"):
+        return None
+    ref = head[len("ref: "):]
+    common = git_dir
+    if (git_dir / "commondir").is_file():
+        common = (git_dir / (git_dir / "commondir").read_text().strip()).resolve()
+    loose = common / ref
+    if loose.is_file():
+        commit = loose.read_text().strip()
+        return commit if _COMMIT.fullmatch(commit) else None
+    packed = common / "packed-refs"
+    if packed.is_file():
+        for line in packed.read_text().splitlines():
+            commit, _, name = line.partition(" ")
+            if name == ref and _COMMIT.fullmatch(commit):
+                return commit
+    return None
 
 
 def log_message(time_ns: int, level: int, message: str) -> bytes:
@@ -630,6 +732,8 @@ def record(scenario, run, trajectories: Trajectories, metrics=None, ticks: tuple
     lo, hi = ticks if ticks is not None else (0, N + 1)
     if not 0 <= lo <= hi <= N + 1:
         raise ValueError(f"ticks {ticks} outside the run's 0..{N}")
+    if hi == N + 1:
+        _git_status()   # git runs while the messages are built (the metadata asks for its answer)
     fields = _signal_fields(layout)
     sim_fields = simulation_fields(slugs)
     tf_schema = scene3d.schema(scene3d.FrameTransforms)
@@ -648,6 +752,8 @@ def record(scenario, run, trajectories: Trajectories, metrics=None, ticks: tuple
     topics = [Topic(SIGNALS_TOPIC, SIGNALS_MESSAGE, signals)]
     rec = Recording(topics, [], [], ticks_ns, (lo, hi), stride=stride)
     rec.signals.append((0, pack_run_signals(_signal_values(tr, probes[0], lo, hi, len(fields)))))
+    deletion_templates = {} if reuse is None else reuse.setdefault("deletion", {})
+    shared = scene3d.frame_times(frame_times, deletion_templates)   # the same for every simulation
     for i, sl in enumerate(slugs):
         c = run.models[i]
         road = scene3d.road_heights(c, tr, i) if profile is None else profile
@@ -663,7 +769,7 @@ def record(scenario, run, trajectories: Trajectories, metrics=None, ticks: tuple
             cache["names"] = scene3d.body_names(c)
         view = scene3d.build(c, probes[i], tr, i, sl, frame_ticks, frame_times,
                              scene3d.poses(c, tr, i, frame_ticks, data, cache["names"][0]), road, speed,
-                             lines=lines, cache=cache)
+                             lines=lines, cache=cache, shared=shared)
         if lines is None:
             known_lines.append((c.road_base, road, view.lines))
         if reuse is not None:

@@ -224,22 +224,22 @@ def _places(template: bytes, sentinel: np.ndarray, stamp: bytes, stamps: int, ke
 
 
 def _doubles_at(template: bytes, sentinel: np.ndarray) -> list[int] | None:
-    """Where each of the ``sentinel`` doubles starts in ``template``, each found exactly once, or None:
-    every 8-byte window of the template compared with them at once, at each of the 8 alignments."""
-    keys = sentinel.view("<u8")
-    if not len(keys):
-        return []
-    order = np.argsort(keys)
-    sorted_keys = keys[order]
-    where: list[list[int]] = [[] for _ in keys]
-    for offset in range(min(8, len(template))):
-        words = np.frombuffer(template, "<u8", count=(len(template) - offset) // 8, offset=offset)
-        i = np.searchsorted(sorted_keys, words).clip(max=len(keys) - 1)
-        for w in np.flatnonzero(sorted_keys[i] == words):
-            where[order[i[w]]].append(offset + 8 * int(w))
-    if any(len(at) != 1 for at in where):
-        return None
-    return [at[0] for at in where]
+    """Where each of the ``sentinel`` doubles starts in ``template``, each found exactly once (at any
+    byte offset), or None."""
+    out = []
+    find = template.find
+    for key in _words(sentinel.tobytes()):
+        at = find(key)
+        if at < 0 or find(key, at + 1) >= 0:
+            return None
+        out.append(at)
+    return out
+
+
+@functools.cache
+def _words(data: bytes) -> tuple[bytes, ...]:
+    """``data`` cut into 8-byte words."""
+    return tuple(data[i:i + 8] for i in range(0, len(data), 8))
 
 
 # ---------------------------------------------------------------- the scene of one simulation
@@ -355,13 +355,33 @@ def road_speed(road) -> float:
     return v if v > 0 else DISPLAY_SPEED
 
 
+@dataclass
+class FrameTimes:
+    """What the frames at given log times share across simulations: their serialized timestamps
+    (:func:`_timestamps`) and their ``SceneUpdate`` deleting every entity."""
+
+    stamped: tuple[np.ndarray, np.ndarray]
+    deletions: list[bytes]
+
+
+def frame_times(times_ns: list[int], templates: dict | None = None) -> FrameTimes:
+    """The :class:`FrameTimes` of frames at ``times_ns``; ``templates``: a dict kept between calls (the
+    live view's chunks)."""
+    stamped = _timestamps(times_ns)
+    deletions = copies(_deletion_maker(), np.zeros((len(times_ns), 0)), times_ns, stamps=1,
+                       templates=templates, stamped=stamped)
+    return FrameTimes(stamped, deletions)
+
+
 def build(compiled, probes, tr, i: int, sl: str, ticks: np.ndarray, times_ns: list[int], poses: np.ndarray,
-          road: np.ndarray, speed: float, lines: list | None = None, cache: dict | None = None) -> Scene:
+          road: np.ndarray, speed: float, lines: list | None = None, cache: dict | None = None,
+          shared: FrameTimes | None = None) -> Scene:
     """The :class:`Scene` of simulation ``i`` (slug ``sl``) at ``ticks`` (log times ``times_ns``):
     ``poses`` from :func:`poses`, ``road`` ``(samples + 1, corners)`` the road profile under each
     wheel at each tick of the whole run; ``lines``: :func:`road_lines` of this road, if known;
     ``cache``: a dict kept between calls on one simulation (the live view's chunks) for what does not
-    change (geometry, road entities, templates).
+    change (geometry, road entities, templates); ``shared``: :func:`frame_times` of ``times_ns``, if
+    known (the same for every simulation of a run).
 
     A frame depends only on the run up to its tick and on the road (known before the run), so that
     :mod:`.live` can build frames while the run goes on, equal to the log's.
@@ -375,15 +395,13 @@ def build(compiled, probes, tr, i: int, sl: str, ticks: np.ndarray, times_ns: li
         lines = road_lines(compiled, road, tr.control_step, speed)
     shift = speed * ticks * tr.control_step
     values = np.hstack([poses.reshape(len(ticks), len(bodies) * 7), -shift[:, None]])
-    stamped = _timestamps(times_ns)   # once for both stamped messages
+    if shared is None:
+        shared = frame_times(times_ns, cache.setdefault("deletion", {}))
     if "tf make" not in cache:   # the messages' makers: built once, run once per template
         cache["tf make"] = _transforms_maker(frames, f"{sl}/road")
-        cache["deletion make"] = _deletion_maker()
         cache["arrows make"] = _arrows_maker(compiled, probes, sl, bodies, names)
     make, stamps = cache["tf make"]
-    tf = copies(make, values, times_ns, stamps=stamps, templates=cache.setdefault("tf", {}), stamped=stamped)
-    deletions = copies(cache["deletion make"], np.zeros((len(ticks), 0)), times_ns, stamps=1,
-                       templates=cache.setdefault("deletion", {}), stamped=stamped)
+    tf = copies(make, values, times_ns, stamps=stamps, templates=cache.setdefault("tf", {}), stamped=shared.stamped)
     N = tr.command.shape[1]
     k_in = np.minimum(ticks, max(N - 1, 0))   # the last tick has no inputs: show the one before
     airborne = (tr.tyre_force[i][k_in] <= 0) if N else np.zeros((len(ticks), len(probes.tyre_actuator)), bool)
@@ -395,7 +413,7 @@ def build(compiled, probes, tr, i: int, sl: str, ticks: np.ndarray, times_ns: li
     if "road" not in cache:
         cache["road"] = road_entities(lines, sl)
     road_part = _road_windows(cache["road"], shift)
-    scene = [b"".join(parts) for parts in zip(deletions, bodies_part, arrows, road_part)]
+    scene = [b"".join(parts) for parts in zip(shared.deletions, bodies_part, arrows, road_part)]
     return Scene(tf=tf, scene=scene, lines=lines)
 
 
@@ -536,9 +554,10 @@ def road_lines(compiled, road: np.ndarray, dt: float, speed: float) -> list[tupl
             line = LinePrimitive(type=LinePrimitive.Type.LINE_STRIP, thickness=0.01, scale_invariant=False)
             line.pose.orientation.w = 1.0
             _rgba(line.color, (0.9, 0.9, 0.9, 1.0))
-            for k in sel:
-                p = line.points.add()
-                p.x, p.y, p.z = float(base[0] + speed * k * dt), float(base[1]), float(base[2] + road[k, c])
+            y = float(base[1])
+            add = line.points.add
+            for x, z in zip((base[0] + speed * sel * dt).tolist(), (base[2] + road[sel, c]).tolist()):
+                add(x=x, y=y, z=z)
             out.append((f"road_{c}_{s0}", base[0] + speed * sel[0] * dt, base[0] + speed * sel[-1] * dt,
                         line.SerializeToString()))
     return out
@@ -601,15 +620,16 @@ def poses(compiled, tr, i: int, ticks: np.ndarray, data: mujoco.MjData | None = 
     if bodies is None:
         bodies, _ = body_names(compiled)   # every body but the world: 1..nbody - 1
     d = mujoco.MjData(m) if data is None else data
-    out = np.zeros((len(ticks), len(bodies), 7))
     qpos = tr.qpos[i][ticks]   # a copy
     qpos[:, list(surge_qpos(compiled))] = 0.0   # a rolling car: the view rides with it, the road moving under it
+    pos, quat = np.empty((len(ticks), m.nbody, 3)), np.empty((len(ticks), m.nbody, 4))
     xpos, xquat, kinematics, q = d.xpos, d.xquat, mujoco.mj_kinematics, d.qpos
-    for j in range(len(ticks)):
-        q[:] = qpos[j]
+    for j, row in enumerate(qpos):   # every body's pose per frame, sliced once after
+        q[:] = row
         kinematics(m, d)
-        out[j, :, :3] = xpos[1:]
-        out[j, :, 3:] = xquat[1:]
+        pos[j] = xpos
+        quat[j] = xquat
+    out = np.concatenate([pos[:, bodies], quat[:, bodies]], axis=2)
     h = road_heights_at(compiled, tr, i, ticks)
     for r, mocap in enumerate(compiled.road_mocap):   # road patches follow the road height
         if mocap < 0:
