@@ -243,6 +243,25 @@ def pack_run_signals(a: np.ndarray) -> list[bytes]:
     return _split(rec)
 
 
+def _pack_run_parts(parts: list[tuple[int, int, np.ndarray]], nsim: int, rows: int, n: int) -> list[bytes]:
+    """:func:`pack_run_signals` of the array that ``parts`` (:func:`_signal_parts`) tile: each part
+    written straight into the messages, without the array."""
+    _, layout = _run_layout(nsim, n)
+    rec = np.tile(_template(nsim, n, True), (rows, 1))
+    blocks = _blocks(n)
+    for row, col, part in parts:
+        r, w = part.shape[1], part.shape[2]
+        for lo, count, offset, tags in blocks:   # the part's fields in each block of equal tag length
+            c0, c1 = max(col, lo), min(col + w, lo + count)
+            if c0 >= c1:
+                continue
+            step = tags.shape[1] + 8
+            for i, (_, at) in enumerate(layout):
+                view = _view(rec[row:row + r], at + offset + (c0 - lo) * step, c1 - c0, tags.shape[1])
+                view["v"] = part[i, :, c0 - col:c1 - col]
+    return _split(rec)
+
+
 def unpack_run_signals(messages: list[bytes], nsim: int, n: int) -> np.ndarray:
     """Inverse of :func:`pack_run_signals`: ``(simulations, ticks, fields)``; ValueError if a message is
     not in that exact layout."""
@@ -751,7 +770,8 @@ def record(scenario, run, trajectories: Trajectories, metrics=None, ticks: tuple
             reuse["signals schema"] = signals
     topics = [Topic(SIGNALS_TOPIC, SIGNALS_MESSAGE, signals)]
     rec = Recording(topics, [], [], ticks_ns, (lo, hi), stride=stride)
-    rec.signals.append((0, pack_run_signals(_signal_values(tr, probes[0], lo, hi, len(fields)))))
+    parts = _signal_parts(tr, probes[0], lo, hi, len(fields))
+    rec.signals.append((0, _pack_run_parts(parts, tr.nsim, hi - lo, len(fields))))
     deletion_templates = {} if reuse is None else reuse.setdefault("deletion", {})
     shared = scene3d.frame_times(frame_times, deletion_templates)   # the same for every simulation
     for i, sl in enumerate(slugs):
@@ -816,31 +836,38 @@ def _signal_fields(layout: SignalColumns) -> list[str]:
 def _signal_values(tr: Trajectories, p0, lo: int, hi: int, n_fields: int) -> np.ndarray:
     """``(simulations, ticks lo..hi - 1, fields)``: the signals (:func:`_signal_fields` order).  The
     last tick (N) has states only (its inputs NaN)."""
+    a = np.empty((tr.nsim, hi - lo, n_fields))
+    for row, col, part in _signal_parts(tr, p0, lo, hi, n_fields):
+        a[:, row:row + part.shape[1], col:col + part.shape[2]] = part
+    return a
+
+
+def _signal_parts(tr: Trajectories, p0, lo: int, hi: int, n_fields: int) -> list[tuple[int, int, np.ndarray]]:
+    """:func:`_signal_values` as blocks ``(first tick - lo, first field, (simulations, ticks, fields))``
+    that tile it, views of the trajectories where they can be (so that :func:`_pack_run_parts` writes
+    each value once, into the messages)."""
     dt, N, nsim = tr.control_step, tr.command.shape[1], tr.nsim
     n, u = hi - lo, max(0, min(hi, N) - lo)   # ticks, of which those with inputs
-    a = np.empty((nsim, n, n_fields))
-    a[:, :, 0] = np.arange(lo, hi) * dt
-    col = 1
+    parts = [(0, 0, np.broadcast_to((np.arange(lo, hi) * dt)[None, :, None], (nsim, n, 1)))]
     travel_q = list(p0.travel_qpos)
     travel = tr.qpos[:, lo:hi][:, :, travel_q] - tr.qpos[:, :1][:, :, travel_q]
-    for part in (tr.x, tr.qpos, tr.qvel, tr.act):
-        w = part.shape[2]
-        a[:, :, col:col + w] = part[:, lo:hi]
-        col += w
-    a[:, :, col:col + travel.shape[2]] = travel
-    col += travel.shape[2]
-    a[:, u:, col:] = np.nan   # the last tick's inputs
-    a[:, :u, col] = np.diff(tr.qvel[:, lo:lo + u + 1, p0.heave_dof], axis=1) / dt   # body_acc
-    col += 1
-    inputs = [np.broadcast_to(tr.road[lo:lo + u], (nsim,) + tr.road[lo:lo + u].shape)]
+    states = [part[:, lo:hi] for part in (tr.x, tr.qpos, tr.qvel, tr.act)] + [travel]
+    body_acc = np.diff(tr.qvel[:, lo:lo + u + 1, p0.heave_dof], axis=1)[:, :, None] / dt
+    inputs = [body_acc, np.broadcast_to(tr.road[lo:lo + u], (nsim,) + tr.road[lo:lo + u].shape)]
     inputs += [getattr(tr, k)[:, lo:lo + u] for k in ("command", "ctrl", "strut_force", "tyre_force", "tyre_length")]
     inputs += [tr.tyre_force[:, lo:lo + u] <= 0, tr.rate_limited[:, lo:lo + u]]   # flags: 0/1
+    col = 1
+    for part in states:
+        parts.append((0, col, part))
+        col += part.shape[2]
+    first_input = col
     for part in inputs:
-        w = part.shape[2]
-        a[:, :u, col:col + w] = part
-        col += w
+        parts.append((0, col, part))
+        col += part.shape[2]
     assert col == n_fields
-    return a
+    if u < n:   # the last tick's inputs
+        parts.append((u, first_input, np.full((nsim, n - u, n_fields - first_input), np.nan)))
+    return parts
 
 
 class ChunkedRecording:
