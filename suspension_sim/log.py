@@ -702,23 +702,38 @@ class Recording:
             yield tk, out
 
     def send(self, logs: list) -> None:
-        """``logs[topic index](data, log_time=ns)`` for every message, in the order of :meth:`batches`."""
+        """``logs[topic index](data, log_time=ns)`` for every message, in the order of :meth:`batches`:
+        between the ticks that also have frames or events, the signals in a loop of their own."""
         lo, hi = self.span
         f0, stride, ticks, events = self._first_frame(), self.stride, self.ticks_ns, self.events
         signals = [(logs[i], rows) for i, rows in self.signals]
         frames = [(logs[i], logs[i + 1], tf, scene) for i, tf, scene in self.frames]
-        for k in range(lo, hi):
-            tk, r = ticks[k], k - lo
-            for log, rows in signals:
-                log(rows[r], log_time=tk)
-            if k % stride == 0:
-                j = k // stride - f0
+        special = sorted(set(range(f0 * stride, hi, stride) if frames else ()) | {k for k in events if lo <= k < hi})
+        k = lo
+        for s in special:
+            _log_signals(signals, ticks, lo, k, s + 1)
+            tk = ticks[s]
+            if s % stride == 0:
+                j = s // stride - f0
                 for log_tf, log_scene, tf, scene in frames:
                     log_tf(tf[j], log_time=tk)
                     log_scene(scene[j], log_time=tk)
-            if k in events:
-                for i, t_ns, data in events[k]:
-                    logs[i](data, log_time=t_ns)
+            for i, t_ns, data in events.get(s, ()):
+                logs[i](data, log_time=t_ns)
+            k = s + 1
+        _log_signals(signals, ticks, lo, k, hi)
+
+
+def _log_signals(signals: list, ticks: list[int], lo: int, k0: int, k1: int) -> None:
+    """The signal messages of ticks ``k0..k1 - 1`` (``signals``: ``(log, a message per tick from lo)``)."""
+    if len(signals) == 1:   # the log's one /signals topic
+        ((log, rows),) = signals
+        for tk, row in zip(ticks[k0:k1], rows[k0 - lo:k1 - lo]):
+            log(row, log_time=tk)
+        return
+    for k in range(k0, k1):
+        for log, rows in signals:
+            log(rows[k - lo], log_time=ticks[k])
 
 
 def record(scenario, run, trajectories: Trajectories, metrics=None, ticks: tuple[int, int] | None = None,
