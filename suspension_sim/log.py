@@ -788,7 +788,7 @@ def record(scenario, run, trajectories: Trajectories, metrics=None, ticks: tuple
     parts = _signal_parts(tr, probes[0], lo, hi, len(fields))
     rec.signals.append((0, _pack_run_parts(parts, tr.nsim, hi - lo, len(fields))))
     deletion_templates = {} if reuse is None else reuse.setdefault("deletion", {})
-    shared = scene3d.frame_times(frame_times, deletion_templates)   # the same for every simulation
+    shared = scene3d.frames_at(frame_times, deletion_templates)   # the same for every simulation
     for i, sl in enumerate(slugs):
         c = run.models[i]
         road = scene3d.road_heights(c, tr, i) if profile is None else profile

@@ -364,7 +364,7 @@ class FrameTimes:
     deletions: list[bytes]
 
 
-def frame_times(times_ns: list[int], templates: dict | None = None) -> FrameTimes:
+def frames_at(times_ns: list[int], templates: dict | None = None) -> FrameTimes:
     """The :class:`FrameTimes` of frames at ``times_ns``; ``templates``: a dict kept between calls (the
     live view's chunks)."""
     stamped = _timestamps(times_ns)
@@ -380,7 +380,7 @@ def build(compiled, probes, tr, i: int, sl: str, ticks: np.ndarray, times_ns: li
     ``poses`` from :func:`poses`, ``road`` ``(samples + 1, corners)`` the road profile under each
     wheel at each tick of the whole run; ``lines``: :func:`road_lines` of this road, if known;
     ``cache``: a dict kept between calls on one simulation (the live view's chunks) for what does not
-    change (geometry, road entities, templates); ``shared``: :func:`frame_times` of ``times_ns``, if
+    change (geometry, road entities, templates); ``shared``: :func:`frames_at` of ``times_ns``, if
     known (the same for every simulation of a run).
 
     A frame depends only on the run up to its tick and on the road (known before the run), so that
@@ -396,7 +396,7 @@ def build(compiled, probes, tr, i: int, sl: str, ticks: np.ndarray, times_ns: li
     shift = speed * ticks * tr.control_step
     values = np.hstack([poses.reshape(len(ticks), len(bodies) * 7), -shift[:, None]])
     if shared is None:
-        shared = frame_times(times_ns, cache.setdefault("deletion", {}))
+        shared = frames_at(times_ns, cache.setdefault("deletion", {}))
     if "tf make" not in cache:   # the messages' makers: built once, run once per template
         cache["tf make"] = _transforms_maker(frames, f"{sl}/road")
         cache["arrows make"] = _arrows_maker(compiled, probes, sl, bodies, names)
