@@ -1,6 +1,6 @@
 """What MCAP logging adds to a run's wall time (target: <= 25%), and the official writers compared.
 
-    python benchmarks/log_overhead.py [SCENARIO ...] [--repeat N]
+    python benchmarks/log_overhead.py [SCENARIO ...] [--repeat N] [--writers]
 
 For each scenario (default: the paper's 15 s bench experiment and the full
 car's ±50% bump, 17 simulations), in the same process, best of ``--repeat``:
@@ -25,8 +25,10 @@ variant writes the whole file (metadata and attachments included).  Last,
 the signals alone: ``pack`` (the shipped numpy packing of every tick's
 message, each simulation's signals in it) against ``pb class`` (a
 ``google.protobuf`` message class made from the same descriptor, filled and
-serialized per tick); both give the same bytes.  The load average is
-printed before and after: timing on a busy machine is not the target's.
+serialized per tick); both give the same bytes.  ``--writers``: the log end to end
+(``record`` and ``write_recording``: fsync and rename included) with LZ4 chunks of
+1, 4 (shipped) and 16 MiB and uncompressed chunks of 4 MiB, and each file's size.  The
+load average is printed before and after: timing on a busy machine is not the target's.
 """
 from __future__ import annotations
 
@@ -49,7 +51,7 @@ from mcap.writer import CompressionType, Writer
 
 from suspension_sim import log, metrics
 from suspension_sim.log import (SIGNALS_TOPIC, pack_run_signals, record, unpack_run_signals,
-                                write_run)
+                                write_recording, write_run)
 from suspension_sim.model import probes
 from suspension_sim.scenario import build_run, load_scenario
 
@@ -168,6 +170,26 @@ def _fresh_process() -> None:
     log._git_status.cache_clear()
 
 
+WRITERS = {"lz4 1 MiB": (MCAPCompression.Lz4, 1 << 20), "lz4 4 MiB": (MCAPCompression.Lz4, 4 << 20),
+           "lz4 16 MiB": (MCAPCompression.Lz4, 16 << 20), "none 4 MiB": (None, 4 << 20)}
+
+
+def writers_compared(s, r, tr, table, repeat: int, tmp: Path) -> dict[str, tuple[float, float]]:
+    """``--writers``: per writer option, the log end to end as ``write_run`` writes it (messages built,
+    written, fsynced, renamed), best of ``repeat``, interleaved; and the file's MB."""
+    times: dict[str, list[float]] = {name: [] for name in WRITERS}
+    sizes = {}
+    for _ in range(repeat):
+        for name, (compression, chunk) in WRITERS.items():
+            out = tmp / "writer.mcap"
+            _fresh_process()
+            start = time.perf_counter()
+            write_recording(out, record(s, r, tr, table), log.write_options(compression, chunk))
+            times[name].append(time.perf_counter() - start)
+            sizes[name] = out.stat().st_size / 1e6
+    return {name: (min(times[name]), sizes[name]) for name in WRITERS}
+
+
 def run_alone(s) -> tuple[float, object, object]:
     start = time.perf_counter()
     r = build_run(s)
@@ -183,6 +205,8 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("scenarios", nargs="*", default=[str(ROOT / s) for s in DEFAULT])
     p.add_argument("--repeat", type=int, default=2)
+    p.add_argument("--writers", action="store_true",
+                   help="also the log end to end with other compressions and chunk sizes")
     args = p.parse_args()
     print(_load(), flush=True)
     print(f"{'scenario':<24} {'sims':>5} {'run s':>7} {'log s':>7} {'log/run':>8}  (target <= 25%)"
@@ -211,6 +235,8 @@ def main() -> None:
                 start = time.perf_counter()
                 write_with_sdk_typed(Path(tmp) / "typed.mcap", rec, ticks)
                 typed.append(setup + time.perf_counter() - start)
+            if args.writers:
+                compared = writers_compared(s, r, tr, table, args.repeat, Path(tmp))
         pack, pb = signals_alternatives(record(s, r, tr, table))
         run_s, log_s = min(runs), min(logs)
         print(f"{s.name:<24} {tr.nsim:5d} {run_s:7.2f} {log_s:7.2f} {log_s / run_s:8.1%}"
@@ -218,6 +244,9 @@ def main() -> None:
               f" {pack:7.2f} {pb:10.2f}", flush=True)
         print(f"{'':<24} runs {' '.join(f'{x:.3f}' for x in runs)};"
               f" log {' '.join(f'{x:.3f}' for x in logs)}", flush=True)
+        if args.writers:
+            print(f"{'':<24} writers (log s, log/run, MB): " + "; ".join(
+                f"{name} {t:.3f} {t / run_s:.1%} {mb:.1f}" for name, (t, mb) in compared.items()), flush=True)
     print(_load(), flush=True)
 
 

@@ -324,6 +324,12 @@ class _Sink:
                 self.error = exc
 
 
+def write_options(compression: MCAPCompression | None = MCAPCompression.Lz4, chunk_size: int = 4 << 20) -> MCAPWriteOptions:
+    """The SDK's MCAP writer options of the log: LZ4 chunks of 4 MiB (``benchmarks/log_overhead.py
+    --writers`` measures the alternatives end to end)."""
+    return MCAPWriteOptions(compression=compression, chunk_size=chunk_size, profile="")
+
+
 class LogWriter:
     """An MCAP file written through Foxglove's SDK (``open_mcap`` on a context of its own).
 
@@ -331,13 +337,15 @@ class LogWriter:
     protobuf, with the schema given by name and serialized ``FileDescriptorSet``.
     The SDK writes to a temporary file (:class:`_Sink`), renamed into place
     when the writer closes: the log is complete, or the previous file is left.
+    ``options``: the SDK's writer options (:func:`write_options` unless given: the benchmark
+    compares others).
     """
 
-    def __init__(self, path: str | Path):
+    def __init__(self, path: str | Path, options: MCAPWriteOptions | None = None):
         self.path = Path(path)
         self._context = foxglove.Context()
         self._channels: dict[str, foxglove.Channel] = {}
-        options = MCAPWriteOptions(compression=MCAPCompression.Lz4, chunk_size=4 << 20, profile="")
+        options = write_options() if options is None else options
         self._writer = None
         self._out = AtomicFile(self.path)   # renamed into place by close(): complete, or the previous file
         self._sink = _Sink(self._out.file)
@@ -915,9 +923,9 @@ class ChunkedRecording:
         return rec
 
 
-def write_recording(path: str | Path, rec: Recording) -> Path:
-    """Write ``rec`` to an MCAP file at ``path``."""
-    with LogWriter(path) as w:
+def write_recording(path: str | Path, rec: Recording, options: MCAPWriteOptions | None = None) -> Path:
+    """Write ``rec`` to an MCAP file at ``path`` (``options``: :class:`LogWriter`'s)."""
+    with LogWriter(path, options) as w:
         channels = [w.channel(t.topic, t.schema_name, t.schema) for t in rec.topics]
         rec.send([ch.log for ch in channels])
         for name, data in rec.metadata:

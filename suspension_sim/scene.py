@@ -216,10 +216,11 @@ def _places(template: bytes, sentinel: np.ndarray, stamp: bytes, stamps: int, ke
     stamp_at = [p + 2 for p in _find_all(template, bytes([key, len(stamp)]) + stamp)] if stamp else []
     if stamp and len(stamp_at) != stamps:
         return None
+    spans = sorted([(at, at + 8) for at in doubles] + [(at, at + len(stamp)) for at in stamp_at])
+    if any(start < end for (_, end), (start, _) in zip(spans, spans[1:])):   # two overlap
+        return None
     d = (np.asarray(doubles, int)[:, None] + np.arange(8)).ravel()
     s = (np.asarray(stamp_at, int)[:, None] + np.arange(len(stamp))).ravel()
-    if np.bincount(np.concatenate([d, s]), minlength=len(template)).max(initial=0) > 1:
-        return None
     return d, s
 
 
