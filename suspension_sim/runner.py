@@ -154,14 +154,17 @@ _CHECK_EVERY = 1   # control samples between divergence checks: every one (the f
 class _Gate:
     """Cheap per-sample tests for the numpy loops: when one fails, the full checks find who and why.
 
-    ``||s||_2 <= bound`` implies ``|x_i| <= runaway`` (``bound = runaway / max ||T||_inf``); the ctrl's
-    2-norm bounds its largest entry; the clocks' sum is each alive clock at ``t`` plus the stopped ones
-    (a reset clock restarts at 0, at least one physics step behind).  NaN fails every test.
+    ``||s_T||_2 <= bound`` implies ``|x_i| <= runaway`` (``bound = runaway / max ||T||_inf``), ``s_T`` the
+    entries of ``s`` that ``T`` reads (not, say, a rolling car's travel or wheel spin, which grow with time);
+    the ctrl's 2-norm bounds its largest entry; the clocks' sum is each alive clock at ``t`` plus the stopped
+    ones (a reset clock restarts at 0, at least one physics step behind).  NaN or inf anywhere in ``s``
+    fails every test (``0 * inf`` is NaN).
     """
 
     def __init__(self, sim, settings):
         norm = float(np.abs(sim.T).sum(axis=2).max(initial=0.0))
         bound = settings.runaway / norm if norm > 0 else np.inf
+        self.read = (np.abs(sim.T).sum(axis=(0, 1)) > 0).astype(float)   # 1 where T reads an entry of s, else 0
         self.state2 = min(bound * bound, 1e300)
         self.ctrl2 = min(settings.command_limit ** 2, 1e300)
         self.slack = 0.5 * sim.physics_step
@@ -180,8 +183,8 @@ class _Gate:
 
     def states(self, s: np.ndarray, t: float) -> bool:
         """``s`` (nsim, ns) at time ``t``: certainly within the runaway bound, and no clock reset."""
-        f = self._flat(s)
-        return bool(np.dot(f, f) <= self.state2) and \
+        s = s if self.rows is None else s[self.rows]
+        return bool(np.vdot(s * self.read, s) <= self.state2) and \
             abs(self.time.sum() - self.alive * t - self.frozen) <= self.slack
 
     def ctrl(self, c: np.ndarray) -> bool:
@@ -375,11 +378,13 @@ def run_batch(models: list[CompiledModel], heights: np.ndarray, controller: Cont
             if status[i].ok:
                 status[i] = Status(False, k * dt, "interrupted")
         rec.truncate(k)
+        rec.settle(sim, k)
         if fast:
             rec.unfold(plan, sim, report.unfolded)
         return rec.finish(sim, first, models, heights[:k + 1], labels, settings, status, engine, interrupted=True)
     if fast:
         rec.unfold(plan, sim, report.unfolded)
+    rec.settle(sim, N)
     _check_warnings(sim, status, N * dt)
     return rec.finish(sim, first, models, heights, labels, settings, status, engine)
 
@@ -409,6 +414,7 @@ class _Reporter:
         if self.plan is not None:   # raw records: unfold the new ones first, as the end of the run would
             self.rec.unfold(self.plan, self.sim, self.unfolded, k + 1)
             self.unfolded = k + 1
+        self.rec.settle(self.sim, k)    # the tyres of steps 0..k - 1
         self.on_chunk(self._prefix(k))
 
     def _prefix(self, k: int) -> Trajectories:
@@ -780,7 +786,7 @@ def _stopped(t: float, reason: int, settings: LoopSettings) -> Status:
 class _Recorder:
     """Preallocated ``(samples, nsim, ...)`` records, transposed at the end."""
 
-    INPUTS = ("command", "ctrl", "limited", "force", "length", "tyre_force", "tyre_length")   # N samples
+    INPUTS = ("command", "ctrl", "limited", "force", "length", "tyre_force", "tyre_length", "sensors")   # N samples
 
     def __init__(self, sim: _Batch, N: int):
         n, nu = sim.nsim, len(sim.struts)
@@ -793,13 +799,27 @@ class _Recorder:
         corners = 0 if sim.drive is None else len(sim.drive.mocap)
         self.tyre_force = np.zeros((N, n, corners))    # contact tiers: from the tyre sensors
         self.tyre_length = np.zeros((N, n, corners))
+        # contact tiers: each step's sensors, turned into tyre forces and lengths a chunk at a time (settle)
+        self.sensors = np.zeros((N, n, 0 if sim.drive is None else sim.sensors.shape[1]))
+        self.settled = 0
 
     def record(self, sim, k: int) -> None:
-        """The forces of control step ``k``'s last physics step (and a contact tier's tyres)."""
+        """The forces of control step ``k``'s last physics step (and a contact tier's sensors, its ring's
+        depth guarded)."""
         self.force[k] = sim.force
         self.length[k] = sim.length
         if sim.drive is not None:
-            self.tyre_force[k], self.tyre_length[k] = sim.drive.read(sim.sensors, k)
+            self.sensors[k] = sim.sensors
+            sim.drive.guard(sim.sensors, k)
+
+    def settle(self, sim, k: int) -> None:
+        """A contact tier's tyre forces and lengths of control steps ``settled..k - 1`` from their sensors
+        (:meth:`~suspension_sim.tyres.RoadDrive.tyres`: the values a step at a time, in one go)."""
+        if sim.drive is None or k <= self.settled:
+            return
+        k0 = self.settled
+        self.tyre_force[k0:k], self.tyre_length[k0:k] = sim.drive.tyres(self.sensors[k0:k], k0)
+        self.settled = k
 
     def unfold(self, plan, sim, k0: int = 0, k1: int | None = None) -> None:
         """After the fast loop: raw states of samples ``[k0, k1)`` (default: to the end) back to ``s``, and

@@ -51,6 +51,7 @@ import math
 
 import mujoco
 import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
 
 from . import budget
 from .errors import SuspensionSimError
@@ -209,25 +210,37 @@ def ring_windows(columns: np.ndarray, profile: np.ndarray, radius: float, start:
     seen = positions.shape[1]
     span = np.empty((len(positions), 2), int)
     rest = np.empty((len(positions), profile.shape[1]))
+    n_col = len(columns)
     reach = int(np.ceil(radius / grid)) + 1
-    offsets = np.arange(-reach, reach + 1)
+    width = 2 * reach + 1
+    # the 2 reach + 1 columns about each column (window w centred on column w - reach), held at the road's
+    # ends beyond it: what np.clip(centre + offsets, 0, n - 1) picks, gathered a window at a time
+    column_at = sliding_window_view(_held(np.arange(n_col), 2 * reach), width, axis=-1)
+    position_at = sliding_window_view(_held(columns, 2 * reach), width, axis=-1)
+    height_at = sliding_window_view(_held(np.ascontiguousarray(profile.T), 2 * reach), width, axis=-1)  # (corners, ., K)
     for k0 in range(0, len(positions), chunk):
         x = positions[k0:k0 + chunk].ravel()
         centre = np.rint((x - columns[0]) / grid).astype(int)
-        j = np.clip(centre[:, None] + offsets[None, :], 0, len(columns) - 1)          # (P, K)
-        dx = columns[j] - x[:, None]
+        w = np.clip(centre, -reach, n_col - 1 + reach) + reach
+        j = column_at[w]                                                                  # (P, K)
+        dx = position_at[w] - x[:, None]
         inside = np.abs(dx) < radius
         drop = np.where(inside, radius - np.sqrt(np.where(inside, radius ** 2 - dx ** 2, 0.0)), np.inf)
-        lift = profile[j] - drop[:, :, None]                                           # (P, K, corners)
-        highest = lift.max(axis=1, keepdims=True)
-        touch = (lift >= highest - depth).any(axis=2)
-        first = np.where(touch, j, len(columns)).min(axis=1) - 1
+        lift = height_at[:, w] - drop                                                     # (corners, P, K)
+        highest = lift.max(axis=2)                                                        # (corners, P)
+        touch = (lift >= (highest - depth)[:, :, None]).any(axis=0)
+        first = np.where(touch, j, n_col).min(axis=1) - 1
         last = np.where(touch, j, -1).max(axis=1) + 1
         n = len(x) // seen
         span[k0:k0 + n, 0] = np.clip(first, 0, None).reshape(n, -1).min(axis=1)
-        span[k0:k0 + n, 1] = np.clip(last, None, len(columns) - 1).reshape(n, -1).max(axis=1)
-        rest[k0:k0 + n] = highest[:, 0].reshape(n, seen, -1)[:, -1]
+        span[k0:k0 + n, 1] = np.clip(last, None, n_col - 1).reshape(n, -1).max(axis=1)
+        rest[k0:k0 + n] = highest.T.reshape(n, seen, -1)[:, -1]
     return span, rest
+
+
+def _held(a: np.ndarray, n: int) -> np.ndarray:
+    """``a`` with its last axis extended by ``n`` copies of its first and of its last entry."""
+    return np.pad(a, [(0, 0)] * (a.ndim - 1) + [(n, n)], mode="edge")
 
 
 @dataclass(frozen=True)
@@ -257,7 +270,7 @@ class RollingLattice:
         (the window is sized from it before the run).
     highest : ndarray
         ``(steps, n_corners)``: the highest rigid ring within :data:`ROLLING_STRAY` of the track's end of
-        each control step, a bound on the guard's (:meth:`RoadDrive.read`).
+        each control step, a bound on the guard's (:meth:`RoadDrive.guard`).
     """
 
     h: float
@@ -274,7 +287,7 @@ class RollingLattice:
         h, stride = speed * dt / (2 * nsub), 2 * nsub
         pad = int(np.ceil(ROLLING_STRAY / h)) + 2
         x = start + np.arange(-pad, stride * steps + 1 + pad) * h
-        span, rest = ring_windows(columns, profile, radius, start, x[:, None], chunk=8192)
+        span, rest = ring_windows(columns, profile, radius, start, x[:, None])
         # step k's points run from x = v k dt - pad h (index stride k) to v (k + 1) dt + pad h
         points = stride * np.arange(steps)[:, None] + np.arange(stride + 1 + 2 * pad)[None, :]
         track = np.c_[span[points, 0].min(axis=1), span[points, 1].max(axis=1)]
@@ -343,7 +356,7 @@ class RoadDrive:
         sensordata addresses of each corner's contact force (z), wheel height (z), wheel
         acceleration (z; contact tier) and tread compression (ring); empty where the tier has none.
     virtual : ndarray
-        ``(nsim, n_corners)``: ``d M_w`` (kg), the contact tier's virtual mass share (see :meth:`read`).
+        ``(nsim, n_corners)``: ``d M_w`` (kg), the contact tier's virtual mass share (see :meth:`tyres`).
     """
 
     tier: str
@@ -421,9 +434,8 @@ class RoadDrive:
         else:
             j0 = int(first[k])
         if self.spans.get("laid") != j0:     # the road moves a cell every few control steps
-            width, rows = self.spans["width"], self.spans["rows"]
-            for data, j, elevation in self.spans["cells"]:
-                data[:] = np.tile((self.profile[j0:j0 + width, j] - self.floor[j]) / elevation, rows)
+            for rows, windows in self.spans["cells"]:
+                rows[:] = windows[j0]         # each of the heightfield's rows: the window from column j0 on
             self.spans["laid"] = j0
             self.spans["shift"] = float(self.columns[j0]) + self.spans["half"]
         return self.spans["shift"]
@@ -436,9 +448,19 @@ class RoadDrive:
         width = self.spans["width"] = int(m.hfield_ncol[self.fields[0]])
         rows = self.spans["rows"] = int(m.hfield_nrow[self.fields[0]])
         self.spans["half"] = float(m.hfield_size[self.fields[0]][0])
-        # each model's heightfields (views of its MjModel's hfield_data, written in place) and elevation
-        self.spans["cells"] = [(cm.model.hfield_data[cm.model.hfield_adr[f]:cm.model.hfield_adr[f] + rows * width],
-                                j, cm.model.hfield_size[f][2]) for cm in self.models for j, f in enumerate(self.fields)]
+        # each model's heightfields, (rows, width) views of its MjModel's hfield_data written in place, with
+        # every window of its corner's road in the heightfield's units (views of one array per corner and
+        # elevation: the models' fields differ in their elevation at most)
+        scaled = {}
+        for cm in self.models:
+            for j, f in enumerate(self.fields):
+                elevation = float(cm.model.hfield_size[f][2])
+                if (j, elevation) not in scaled:
+                    scaled[j, elevation] = sliding_window_view(
+                        ((self.profile[:, j] - self.floor[j]) / elevation).astype(np.float32), width)
+        self.spans["cells"] = [
+            (cm.model.hfield_data[cm.model.hfield_adr[f]:cm.model.hfield_adr[f] + rows * width].reshape(rows, width),
+             scaled[j, float(cm.model.hfield_size[f][2])]) for cm in self.models for j, f in enumerate(self.fields)]
         steps = len(self.heights) - 1
         if self.rolling:
             lattice = self.spans["lattice"] = RollingLattice.of(self.columns, self.profile, self.radius,
@@ -464,10 +486,10 @@ class RoadDrive:
         return np.clip(first, 0, len(self.columns) - width)
 
     def too_deep(self, alive: np.ndarray) -> list[tuple[int, str]]:
-        """Ring, windowed: ``(simulation, why)`` of each ``alive`` one whose ring sank, at the last :meth:`read`,
+        """Ring, windowed: ``(simulation, why)`` of each ``alive`` one whose ring sank, at the last :meth:`guard`,
         deeper below its rigid ring than its road window allows for: its contacts may then lie outside the
         window, so its run stops there, as a diverged one does (the others go on)."""
-        if self.spans.get("sunk") is None:    # none sank so deep at the last read (or no window)
+        if self.spans.get("sunk") is None:    # none sank so deep at the last guard (or no window)
             return []
         sunk, deepest = self.spans["sunk"], self.spans["deepest"]
         return [(int(i), f"stopped: a ring sank {sunk[i] * 1e3:.3g} mm into the road, deeper than its road window "
@@ -494,15 +516,24 @@ class RoadDrive:
     def place(self, mocap_pos: np.ndarray, k: int, fraction: float, dt: float, shift: float | None = None) -> None:
         """Put every simulation's roads where they are ``fraction`` of the way through control step ``k``
         (``shift``: the window's offset, :meth:`relay`)."""
+        if "mocap" not in self.spans:      # asked every control step
+            self.spans["mocap"] = _as_slice(np.array(self.mocap, int))
+        at = self.spans["mocap"]
         if self.tier == "ring" and not self.ramp:
-            s = self.start if self.rolling else self.start + self.speed * (k + fraction) * dt
-            mocap_pos[:, self.mocap, 0] = self.base[:, :, 0] - s if shift is None else self.base[:, :, 0] - s + shift
-            mocap_pos[:, self.mocap, 2] = self.base[:, :, 2] + self.floor
+            if "strips" not in self.spans:
+                self.spans["strips"] = self.base[:, :, 0] - self.start, self.base[:, :, 2] + self.floor
+            if self.rolling:    # the strips stand still but for the window's offset
+                x, z = self.spans["strips"]
+            else:
+                s = self.start + self.speed * (k + fraction) * dt
+                x, z = self.base[:, :, 0] - s, self.spans["strips"][1]
+            mocap_pos[:, at, 0] = x if shift is None else x + shift
+            mocap_pos[:, at, 2] = z
             return
         w = self.heights[k]
         if self.ramp:
             w = w + fraction * (self.heights[k + 1] - w)
-        mocap_pos[:, self.mocap, 2] = self.base[:, :, 2] + w
+        mocap_pos[:, at, 2] = self.base[:, :, 2] + w
 
     def advance(self, batch, mocap_pos: np.ndarray, k: int, nsub: int, dt: float, ids) -> None:
         """Control step ``k``: ``nsub`` physics steps with the roads moving as they should.
@@ -548,29 +579,52 @@ class RoadDrive:
         out[:, :, self.mocap, 0] = x0 - s[None, :, None] if shift is None else x0 - s[None, :, None] + shift
         return out.reshape(len(out), nsub, -1)
 
-    def read(self, sensordata: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
-        """``(tyre force, tyre length)``, ``(nsim, n_corners)`` each, at the end of control step ``k``.
+    def guard(self, sensordata: np.ndarray, k: int) -> None:
+        """Ring, windowed: how deep each ring is at the end of control step ``k``, for :meth:`too_deep`."""
+        if self.tier != "ring" or self.ramp or not self.windowed:
+            return
+        at_tread, at_length = self._sensors()[1:]
+        bottom = sensordata[:, at_length] + sensordata[:, at_tread]   # the ring's bottom, over a flat road's
+        sunk = self._rest(k) - bottom
+        deep = float(sunk.max()) > self.spans["deepest"]
+        if deep and self.rolling and self.spans["on track"]:   # that was a bound: now the cars' own
+            sunk = self.spans["lattice"].heights(self._car(None)[0]) - bottom
+        self.spans["sunk"] = sunk.max(axis=1) if deep else None
+
+    def tyres(self, sensordata: np.ndarray, k0: int = 0) -> tuple[np.ndarray, np.ndarray]:
+        """``(tyre force, tyre length)``, ``(steps, nsim, n_corners)`` each, from the sensors ``(steps, nsim,
+        nsensordata)`` read at the end of control steps ``k0, k0 + 1, ...``.
 
         A contact tyre with impedance ``d`` carries the spring-damper's force on a wheel of mass ``(1 -
         d) M_w`` (:func:`~suspension_sim.model.build_spec`); the point tyre's force on the wheel of mass
         ``M_w`` is that plus ``d M_w (z'' + g)``, the accelerometer's reading, which is added while
         the tyre touches (an airborne tyre's force stays exactly 0).
         """
-        force = -sensordata[:, self.force]      # the sensor gives the tyre's force on the road
+        at_force, at_tread, at_length = self._sensors()
+        force = -sensordata[..., at_force]      # the sensor gives the tyre's force on the road
         if self.tier == "ring" and not self.ramp:
-            tread = sensordata[:, self.tread]
-            if self.windowed:   # the ring's bottom, over the equilibrium's (a flat road): how deep it is
-                bottom = sensordata[:, self.length] + tread
-                sunk = self._rest(k) - bottom
-                deep = float(sunk.max()) > self.spans["deepest"]
-                if deep and self.rolling and self.spans["on track"]:   # that was a bound: now the cars' own
-                    sunk = self.spans["lattice"].heights(self._car(None)[0]) - bottom
-                self.spans["sunk"] = sunk.max(axis=1) if deep else None     # for too_deep
-            return force, self.heights[k] - tread
+            return force, self.heights[k0:k0 + len(sensordata), None, :] - sensordata[..., at_tread]
         if self.tier == "ring":    # the bench: the wheel's height, as on its point and contact tiers
-            return force, sensordata[:, self.length]
+            return force, sensordata[..., at_length]
         touching = force > 0                    # exactly 0 when airborne, and so it stays
-        return np.where(touching, force + self.virtual * sensordata[:, self.acc], 0.0), sensordata[:, self.length]
+        return (np.where(touching, force + self.virtual * sensordata[..., self.acc], 0.0),
+                sensordata[..., at_length])
+
+    def _sensors(self) -> tuple:
+        """The sensordata addresses of the tyres' force, tread and length: basic slices where they allow."""
+        if "sensors" not in self.spans:     # asked every control step
+            self.spans["sensors"] = tuple(_as_slice(a) for a in (self.force, self.tread, self.length))
+        return self.spans["sensors"]
+
+
+def _as_slice(index: np.ndarray) -> slice | np.ndarray:
+    """``index`` as an equal basic slice if its entries step evenly upwards (a view, not a copy), else itself."""
+    if len(index) < 2:
+        return slice(int(index[0]), int(index[0]) + 1) if len(index) else index
+    step = int(index[1] - index[0])
+    if step > 0 and np.array_equal(index, index[0] + step * np.arange(len(index))):
+        return slice(int(index[0]), int(index[-1]) + 1, step)
+    return index
 
 
 def drive(models: list[CompiledModel], heights: np.ndarray, road=None) -> RoadDrive | None:
