@@ -158,13 +158,15 @@ class _Gate:
     entries of ``s`` that ``T`` reads (not, say, a rolling car's travel or wheel spin, which grow with time);
     the ctrl's 2-norm bounds its largest entry; the clocks' sum is each alive clock at ``t`` plus the stopped
     ones (a reset clock restarts at 0, at least one physics step behind).  NaN or inf anywhere in ``s``
-    fails every test (``0 * inf`` is NaN).
+    fails every test.
     """
 
     def __init__(self, sim, settings):
         norm = float(np.abs(sim.T).sum(axis=2).max(initial=0.0))
         bound = settings.runaway / norm if norm > 0 else np.inf
-        self.read = (np.abs(sim.T).sum(axis=(0, 1)) > 0).astype(float)   # 1 where T reads an entry of s, else 0
+        # 1 where T reads an entry of s; elsewhere 1e-200, which adds nothing to the test below 1e90 but lets
+        # an inf there fail it (0 * inf would be NaN, and warn)
+        self.read = np.where(np.abs(sim.T).sum(axis=(0, 1)) > 0, 1.0, 1e-200)
         self.state2 = min(bound * bound, 1e300)
         self.ctrl2 = min(settings.command_limit ** 2, 1e300)
         self.slack = 0.5 * sim.physics_step

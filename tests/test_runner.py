@@ -8,6 +8,7 @@ artifacts' guaranteed bounds, as in dm_control's ``suite/lqr_test.py``.
 from __future__ import annotations
 
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -21,7 +22,7 @@ from suspension_sim.linearity import linear_response
 from suspension_sim.plants import get_model, nominal_values
 from suspension_sim.config import Table
 from suspension_sim.road import WheelGeometry, parse_road
-from suspension_sim.runner import LoopSettings, run_batch
+from suspension_sim.runner import LoopSettings, _Gate, run_batch
 from suspension_sim.spec import load_spec
 from suspension_sim.errors import SuspensionSimError
 from suspension_sim import compiled
@@ -457,3 +458,24 @@ def test_a_long_calm_run_is_not_taken_for_a_reset(engine):
                    engine=engine)
     assert tr.status[0].ok, tr.status[0]
     assert np.abs(tr.x[0]).max() < 1e-9
+
+
+def test_the_state_gate_bounds_what_T_reads_and_lets_no_nan_through():
+    """The numpy loops' cheap test (``_Gate.states``) passes a state only where ``|x_i| <= runaway`` is
+    certain; entries of ``s`` that ``T`` does not read (a rolling car's travel, its rings' spin) may grow
+    without failing it (the full check every step cost the rolling ring 10% of its run), but a NaN or inf
+    there still fails it.  T reads s_0 and s_1 here: ``max ||T_i||_1 = 2``, so the bound on ``||s_T||`` is 5."""
+    T = np.zeros((2, 2, 4))
+    T[:, 0, 0], T[:, 1, 1] = 1.0, 2.0
+    sim = SimpleNamespace(T=T, physics_step=1e-3, time=np.zeros((2, 1)), nsim=2)
+    gate = _Gate(sim, LoopSettings(duration=1.0, control_step=1e-3, runaway=10.0))
+    s = np.zeros((2, 4))
+    s[:, 2:] = 1e6             # unread: 1000 km of travel, as many radians of spin
+    s[1, :2] = 3.0, 3.9        # ||s_T|| = 4.92 <= 5: |x| <= 7.8 certain
+    assert gate.states(s, 0.0)
+    s[1, :2] = 3.0, 4.1        # ||s_T|| = 5.08: |x_1| = 8.2 is within runaway, but not certainly: full check
+    assert not gate.states(s, 0.0)
+    s[1, :2] = 0.0
+    for bad in (np.nan, np.inf, -np.inf):
+        s[0, 3] = bad
+        assert not gate.states(s, 0.0)

@@ -7,6 +7,7 @@ import pytest
 
 from suspension_sim import model as mj
 from suspension_sim.plants import nominal_values
+from suspension_sim import tyres
 
 NAMES = ["thesis-quarter", "thesis-half", "thesis-full", "quanser-bench"]
 
@@ -540,7 +541,6 @@ def test_the_rings_road_window_runs_as_the_whole_road(road):
 
 
 def test_a_ring_deeper_than_its_window_allows_for_stops_its_simulation(monkeypatch):
-    from suspension_sim import tyres
     window, _ = window_runs("thesis-quarter", "thesis_quarter_h2gc_20.json",
                             'kind = "cleat"\nheight = 0.03\nlength = 0.1\nspeed = 10.0\ntime = 0.2')
     monkeypatch.setattr(tyres, "RING_DEPTH", 1.9e-3)    # allows for less than nothing: the guard must trip
@@ -553,7 +553,6 @@ def test_the_window_guard_stops_only_the_simulation_whose_ring_sank(monkeypatch)
     """Nominal and M_c -+30% over a 3 cm cleat: their rings sink at most 0.99, 0.32 and 0.50 mm below the rigid
     ring (measured); with the guard at 0.75 mm the nominal simulation stops as it strikes the cleat, as a
     diverged one is stopped, and the two others run to the end, bit for bit as without the guard."""
-    from suspension_sim import tyres
     text = SMOOTH.format(model="thesis-quarter", tyre="ring",
                          controller=REPO / "controllers" / "thesis_quarter_h2gc_20.json")
     head, tail = text.split("[road]")
@@ -576,7 +575,6 @@ def test_a_deep_ring_has_at_most_the_contacts_its_chord_spans(raise_by):
     MuJoCo: the quarter car's ring with its flat road raised by 0.5-25 mm, at 8 positions along a cell:
     never more contacts than two per cell its chord spans, and at most two fewer (measured 16 with the ring
     11 mm deep, the rule's 18)."""
-    from suspension_sim import tyres
     cm = mj.compile_model("thesis-quarter", options=mj.PhysicsOptions(tyre="ring", timestep=2e-4, road_length=4.0))
     m, d = cm.model, mujoco.MjData(cm.model)
     radius = float(m.geom_size[m.geom("tyre").id, 0])
@@ -589,3 +587,12 @@ def test_a_deep_ring_has_at_most_the_contacts_its_chord_spans(raise_by):
         bound.append(tyres.contacts_at(float(-d.contact.dist[:d.ncon].min()), radius, 0.02))
     assert all(n <= b for n, b in zip(counts, bound))
     assert max(counts) >= max(bound) - 2
+
+
+def test_sensor_addresses_become_equal_basic_slices_where_they_step_evenly():
+    """RoadDrive reads its sensors every control step through basic slices (views) where it can."""
+    a = np.arange(60.0).reshape(2, 30)
+    for index in ([2, 5, 8, 11], [4], [0, 1, 2], [3, 7, 8], [9, 4], []):
+        at = tyres._as_slice(np.array(index, int))
+        assert isinstance(at, slice) == (len(index) >= 1 and index in ([2, 5, 8, 11], [4], [0, 1, 2]))
+        np.testing.assert_array_equal(a[:, at], a[:, np.array(index, int)])
