@@ -19,7 +19,7 @@ from suspension_sim.artifact import load_artifact
 from suspension_sim.controllers import DynamicFeedback, Passive, StateFeedback, from_artifact
 from suspension_sim.design import build_design
 from suspension_sim.linearity import linear_response
-from suspension_sim.plants import get_model, nominal_values
+from suspension_sim.plants import nominal_values
 from suspension_sim.config import Table
 from suspension_sim.road import WheelGeometry, parse_road
 from suspension_sim.runner import LoopSettings, _Gate, run_batch

@@ -266,7 +266,6 @@ from suspension_sim import metrics   # noqa: E402
 from suspension_sim.cli import main   # noqa: E402
 from suspension_sim.errors import SuspensionSimError   # noqa: E402
 from suspension_sim.scenario import build_run, load_scenario, parse_scenario, scenario_points   # noqa: E402
-from suspension_sim.config import load_toml   # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -488,7 +487,7 @@ def test_the_bench_ring_tier_in_the_runner_has_the_point_tiers_states_and_metric
         assert max(v for k, v in metric_rel(a, b).items() if k != "dynamic_load_ratio") <= 2e-2
     damper = nominal_values("quanser-bench")["B_us"] * np.diff(r_point.heights[:, 0]) / r_point.scenario.loop.control_step
     for i, cm in enumerate(r_point.models):
-        static_point, static_ring = mj.probes(cm).tyre_static[0], mj.probes(r_ring.models[i]).tyre_static[0]
+        static_point = mj.probes(cm).tyre_static[0]
         dlr_point = np.abs(tr_point.tyre_force[i, :, 0] + damper - static_point).max() / static_point
         assert ring[i].dynamic_load_ratio == pytest.approx(dlr_point, rel=2e-2)
 
