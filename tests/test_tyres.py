@@ -480,7 +480,7 @@ def test_the_bench_ring_tier_in_the_runner_has_the_point_tiers_states_and_metric
     runs = {t: run_metrics(parse_scenario(load_toml_text(BENCH_BUMP.format(tyre=t, controller=controller,
                                                                            duration=3.0))))
             for t in ("point", "ring")}
-    (r_point, tr_point, point), (r_ring, tr_ring, ring) = runs["point"], runs["ring"]
+    (r_point, tr_point, point), (_, tr_ring, ring) = runs["point"], runs["ring"]
     assert tr_ring.engine == "batch" and all(m.ok for m in point + ring)
     assert np.abs(tr_ring.x - tr_point.x).max() / np.abs(tr_point.x).max() <= 5e-3
     for a, b in zip(ring, point):
