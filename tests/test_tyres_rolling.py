@@ -229,6 +229,43 @@ def test_the_rolling_ring_rolls_over_an_obstacle_as_a_rigid_ring(kind):
     assert rise[np.searchsorted(x, -0.05)] > 0.005   # it envelopes: up before the edge
 
 
+@pytest.mark.parametrize("kind", ["step", "cleat"])
+def test_the_rolling_full_cars_rings_roll_over_an_obstacle_as_rigid_rings(kind):
+    """The full car at 1 m/s over a 2 cm step and a 2 cm x 10 cm cleat laid across all four strips: each
+    corner's ring centre rises as a rigid ring's over the profile (numpy geometry, no MuJoCo), to within
+    its compliance under the load it carries (its tread spring's, over one contact's stiffness), the road
+    position under it taken from its own x (the car pitches as its wheels meet the edge, at different loads
+    front and rear).  Compared at every fourth physics step."""
+    cm = mj.compile_model("thesis-full", options=rolling(1.0, road_length=12.0))
+    m, d = cm.model, mujoco.MjData(cm.model)
+    columns = mj.road_columns(cm)
+    heights = obstacle(columns, kind)
+    for field in range(m.nhfield):
+        mj.set_road_profile(cm, columns, heights, field=field)
+    start = -2.0
+    on_the_road(cm, d, start)
+    corners = ("de", "dd", "te", "td")
+    treads = [m.body(f"tread_{c}").id for c in corners]
+    springs = [dof(cm, f"tread_{c}") for c in corners]
+    x0, z0 = d.xpos[treads, 0].copy(), d.xpos[treads, 2].copy()
+    x, rise, forces = [], [], []
+    for _ in range(round(3.0 / m.opt.timestep)):    # from 2 m before the edge to 1 m past it
+        mujoco.mj_step(m, d)
+        x.append(start + d.xpos[treads, 0] - x0)
+        rise.append(d.xpos[treads, 2] - z0)
+        forces.append(-d.qfrc_spring[springs])
+    assert [w.number for w in d.warning] == [0] * len(d.warning)
+    every = slice(None, None, 4)    # the reference's Python loop, at every fourth physics step
+    x, rise, forces = np.array(x)[every], np.array(rise)[every], np.array(forces)[every]
+    radius = m.geom_size[m.geom("tyre_de").id, 0]
+    k_c = mj.RING_STIFFNESS * nominal_values("thesis-full")["K_p"]
+    for c in range(len(corners)):
+        want = rigid_ring_centre(x[:, c], columns, heights, radius)
+        assert (np.abs(rise[:, c] - want) <= forces[:, c] / k_c).all(), corners[c]
+        assert want.max() == pytest.approx(0.02, abs=1e-9) and rise[:, c].max() > 0.0195
+        assert rise[np.searchsorted(x[:, c], -0.05), c] > 0.005   # it envelopes: up before the edge
+
+
 def test_rolling_needs_the_ring_a_car_and_a_speed():
     with pytest.raises(mj.SuspensionSimError, match='rolling = true needs tyre = "ring"') as info:
         mj.compile_model("thesis-quarter", options=mj.PhysicsOptions(tyre="point", rolling=True, speed=10.0))
