@@ -561,9 +561,9 @@ class RoadDrive:
         """``(n, nsub, 3 nmocap)``: every mocap body's position at the middle of each physics step of control
         step ``k`` (:meth:`place`'s, bit for bit), for ``mujoco.batch.Batch.rollout``."""
         rows = slice(None) if ids is None else ids
-        base = self.base[rows]
-        fraction = (np.arange(nsub) + 0.5) / nsub
         if self.ramp:    # the bench's plate, at its height ramp's
+            base = self.base[rows]
+            fraction = (np.arange(nsub) + 0.5) / nsub
             out = np.repeat(mocap_pos[rows][:, None], nsub, axis=1)
             w = self.heights[k] + fraction[:, None] * (self.heights[k + 1] - self.heights[k])
             out[:, :, self.mocap, 2] = base[:, None, :, 2] + w[None]
@@ -571,13 +571,16 @@ class RoadDrive:
         # the thesis cars' strips, under the wheels: only x moves (a buffer per batch, the rest kept)
         key = ("track", nsub, None if ids is None else tuple(ids))
         if key not in self.spans:
+            base, at = self.base[rows], _as_slice(np.array(self.mocap, int))
             out = np.repeat(mocap_pos[rows][:, None], nsub, axis=1)
-            out[:, :, self.mocap, 2] = (base[:, :, 2] + self.floor)[:, None, :]
-            self.spans[key] = out, base[:, None, :, 0]
-        out, x0 = self.spans[key]
-        s = self.start + self.speed * (k + fraction) * dt
-        out[:, :, self.mocap, 0] = x0 - s[None, :, None] if shift is None else x0 - s[None, :, None] + shift
-        return out.reshape(len(out), nsub, -1)
+            out[:, :, at, 2] = (base[:, :, 2] + self.floor)[:, None, :]
+            self.spans[key] = out, out.reshape(len(out), nsub, -1), base[:, None, :, 0], (np.arange(nsub) + 0.5) / nsub, at
+        out, flat, x0, fraction, at = self.spans[key]
+        x = x0 - (self.start + self.speed * (k + fraction) * dt)[None, :, None]
+        if shift is not None:
+            x += shift
+        out[:, :, at, 0] = x
+        return flat
 
     def guard(self, sensordata: np.ndarray, k: int) -> None:
         """Ring, windowed: how deep each ring is at the end of control step ``k``, for :meth:`too_deep`."""
