@@ -785,6 +785,7 @@ def record(scenario, run, trajectories: Trajectories, metrics=None, ticks: tuple
     frame_times = [ticks_ns[k] for k in frame_ticks.tolist()]
     profile = run.heights if run.heights.shape[0] >= N + 1 else None   # the road, known before the run
     known_lines: list[tuple[np.ndarray, np.ndarray, list]] = []   # (road base, road, line): one per road
+    datas = {} if reuse is None else reuse.setdefault("datas", {})   # MjData for the 3D poses
 
     signals = None if reuse is None else reuse.get("signals schema")
     if signals is None:
@@ -804,9 +805,7 @@ def record(scenario, run, trajectories: Trajectories, metrics=None, ticks: tuple
         if lines is None:
             lines = next((ln for base, h, ln in known_lines
                           if np.array_equal(base, c.road_base) and np.array_equal(h, road)), None)
-        data = None if reuse is None else reuse.get(("data", i))
-        if reuse is not None and data is None:   # one MjData per simulation for every call
-            data = reuse[("data", i)] = scene3d.mujoco.MjData(c.model)
+        data = scene3d.data_for(c.model, datas)
         cache = {} if reuse is None else reuse.setdefault(("scene", i), {})
         if "names" not in cache:
             cache["names"] = scene3d.body_names(c)

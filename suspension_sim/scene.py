@@ -612,10 +612,23 @@ def _keep(h: np.ndarray, stride: int) -> np.ndarray:
     return np.r_[idx[0], idx[1:-1][bend], idx[-1]]
 
 
+def data_for(m: mujoco.MjModel, datas: dict) -> mujoco.MjData:
+    """An ``MjData`` for ``m``, reset to ``m``'s defaults: one per size signature (``MjModel.signature``)
+    in ``datas``, shared by models of equal sizes as ``mujoco.rollout`` shares them (the vertices of a
+    run differ in values only; a new ``MjData`` allocates the model's whole arena, ~1.5 ms)."""
+    d = datas.get(m.signature)
+    if d is None:
+        d = datas[m.signature] = mujoco.MjData(m)
+    else:
+        mujoco.mj_resetData(m, d)   # this model's mocap poses, qpos0...
+    return d
+
+
 def poses(compiled, tr, i: int, ticks: np.ndarray, data: mujoco.MjData | None = None,
           bodies: list[int] | None = None) -> np.ndarray:
     """``(len(ticks), bodies, 7)`` world position and quaternion (w, x, y, z) of each shown body,
-    the road patches at the road's height; ``data``: an ``MjData`` of the model to use (it is overwritten);
+    the road patches at the road's height; ``data``: an ``MjData`` of the model (or one of its size
+    signature, reset to it: :func:`data_for`) to use (it is overwritten);
     ``bodies``: :func:`body_names`' bodies, if known."""
     m = compiled.model
     if bodies is None:

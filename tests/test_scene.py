@@ -100,3 +100,19 @@ def test_send_logs_every_batch_in_order(recording):
     assert sent == [m for _, batch in recording.batches() for m in batch]
     kinds = {recording.topics[i].topic.rsplit("/", 1)[1] for i, _, _ in sent}
     assert kinds == {"signals", "tf", "scene", "events"}
+
+
+def test_poses_on_one_shared_data_are_those_on_a_data_of_each_model(tmp_path):
+    """The simulations (vertices) share an MjData per size signature (scene.data_for, as mujoco.rollout
+    shares one): each one's poses equal those computed on an MjData of its own model."""
+    path = tmp_path / "s.toml"
+    path.write_text(lift_off("poses test", fault_time=0.05, duration=0.1, seed=2))
+    s = load_scenario(path)
+    r, tr = run(s)
+    assert len(r.models) > 1 and len({c.model.signature for c in r.models}) == 1
+    ticks = np.arange(0, tr.qpos.shape[1], 7)
+    shared: dict = {}
+    for i, c in reversed(list(enumerate(r.models))):   # the data left by another model each time
+        mine = scene.poses(c, tr, i, ticks, scene.data_for(c.model, shared))
+        assert np.array_equal(mine, scene.poses(c, tr, i, ticks)), i
+    assert len(shared) == 1
