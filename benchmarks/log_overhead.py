@@ -11,13 +11,13 @@ car's ±50% bump, 17 simulations), in the same process, best of ``--repeat``:
   with ``foxglove-schemas-protobuf``, written through ``foxglove-sdk``, the
   fsync and the rename);
 * ``mcap``: the same messages written with the ``mcap`` package's
-  ``Writer`` (its public ``add_message``), LZ4 chunks as above;
+  ``Writer`` (its public ``add_message``), LZ4 chunks as above, fsynced;
 * ``sdk-typed``: the SDK's typed path: every ``foxglove.*`` message built as
   a ``foxglove.messages`` object and logged on the SDK's typed channels
   (``FrameTransformsChannel``, ``SceneUpdateChannel``, ``LogChannel``); the
   signals, which have no typed channel, on a raw one.  The objects are built
   from the same values (trees of constructor arguments prepared untimed), so
-  the time is the SDK's construction, encoding and writing.
+  the time is the SDK's construction, encoding and writing (and the fsync).
 
 What a process asks once (package versions, git revision) is asked again
 for each repeat, as by ``suspension-sim run``, which writes one log.  Every
@@ -78,6 +78,8 @@ def write_with_mcap(path: Path, rec) -> None:
         for name, media_type, data in rec.attachments:
             w.add_attachment(0, 0, name, media_type, data)
         w.finish()
+        f.flush()
+        os.fsync(f.fileno())   # as the shipped log is (nothing lost on a crash)
 
 
 # ---------------------------------------------------------------- the SDK's typed messages
@@ -138,6 +140,15 @@ def write_with_sdk_typed(path: Path, rec, ticks: list) -> None:
             w.attach(log_time=0, create_time=0, name=name, media_type=media_type, data=data)
     for ch in channels:
         ch.close()
+    _fsync(path)
+
+
+def _fsync(path: Path) -> None:
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
 
 
 def signals_alternatives(rec) -> tuple[float, float]:
