@@ -324,7 +324,8 @@ class _Sink:
                 self.error = exc
 
 
-def write_options(compression: MCAPCompression | None = MCAPCompression.Lz4, chunk_size: int = 4 << 20) -> MCAPWriteOptions:
+def write_options(compression: MCAPCompression | None = MCAPCompression.Lz4,
+                  chunk_size: int = 4 << 20) -> MCAPWriteOptions:
     """The SDK's MCAP writer options of the log: LZ4 chunks of 4 MiB (``benchmarks/log_overhead.py
     --writers`` measures the alternatives end to end)."""
     return MCAPWriteOptions(compression=compression, chunk_size=chunk_size, profile="")

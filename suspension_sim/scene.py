@@ -25,7 +25,10 @@ The parts that do change (poses, the road's shift, the arrows, the
 timestamps) differ from frame to frame only in doubles and a timestamp:
 :func:`copies` serializes one template per timestamp length with protobuf
 and writes every frame's numbers into copies of it with numpy, instead of
-setting some 60 fields per frame through protobuf's Python API.
+setting some 60 fields per frame through protobuf's Python API.  What every
+simulation of a run shares (the frames' timestamps and deletions,
+:func:`frames_at`) is built once, and the poses of every simulation are
+computed on one ``MjData`` per model size signature (:func:`data_for`).
 
 The rate, >= 30 Hz (not 60 since format 3): Foxglove's 3D panel places a
 frame-locked entity by its frame's transform at the time shown, interpolated
