@@ -188,7 +188,7 @@ ARRAYS = ("x", "qpos", "qvel", "act", "command", "ctrl", "strut_force", "tyre_fo
           "rate_limited")
 
 
-@pytest.mark.parametrize("case", ["compiled", "batch", "dynamic", "contact"])
+@pytest.mark.parametrize("case", ["compiled", "batch", "dynamic", "contact", "rolling ring"])
 def test_the_runners_chunks_are_the_finished_runs_prefixes_and_their_messages_the_logs(case, tmp_path):
     """The runner's ``on_chunk`` hook, on both engines and the numpy loop of a dynamic controller: each
     call holds the run so far, equal to the finished run; the log messages built from each chunk's new
@@ -198,6 +198,9 @@ def test_the_runners_chunks_are_the_finished_runs_prefixes_and_their_messages_th
         engine = "auto"
     elif case == "contact":   # a contact tyre: the numpy loop moving the road under MuJoCo contacts
         text, engine = SCENARIO.replace("[timing]", '[physics]\ntyre = "contact"\n\n[timing]'), "auto"
+    elif case == "rolling ring":   # the car rolling over its strips: tyres from sensors, settled per chunk
+        text = SCENARIO.replace("[timing]", '[physics]\ntyre = "ring"\nrolling = true\nspeed = 10.0\n\n[timing]')
+        engine = "auto"
     else:
         text, engine = SCENARIO, case
     (tmp_path / "s.toml").write_text(text)
@@ -205,7 +208,7 @@ def test_the_runners_chunks_are_the_finished_runs_prefixes_and_their_messages_th
     r = build_run(s)
     chunks: list[Trajectories] = []
     tr = r.simulate(engine=engine, on_chunk=chunks.append, chunk=0.02)
-    assert tr.engine == ("batch" if case in ("dynamic", "contact") else case)
+    assert tr.engine == ("batch" if case in ("dynamic", "contact", "rolling ring") else case)
     N = tr.command.shape[1]
     assert len(chunks) >= 5 and chunks[-1].command.shape[1] == N
     sizes = [c.command.shape[1] for c in chunks]
