@@ -67,6 +67,8 @@ def check_steps(steps: float, simulations: float = 1, *, what: str = "the run", 
 
 
 def signals(compiled) -> int:
-    """How many numbers per sample a simulation of ``compiled`` records (the runner's and log's arrays)."""
+    """How many numbers per sample a simulation of ``compiled`` records (the runner's and log's arrays;
+    a contact tier's every sensor too, kept each step until its tyres are read)."""
     m = compiled.model
-    return 2 * (m.nq + m.nv + m.na) + len(compiled.states) + 6 * m.nu
+    sensors = m.nsensordata if compiled.options.tyre != "point" else 0
+    return 2 * (m.nq + m.nv + m.na) + len(compiled.states) + 6 * m.nu + sensors
