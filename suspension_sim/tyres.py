@@ -446,21 +446,21 @@ class RoadDrive:
             batch.set_models([cm.model for cm in self.models])
         m = self.models[0].model
         width = self.spans["width"] = int(m.hfield_ncol[self.fields[0]])
-        rows = self.spans["rows"] = int(m.hfield_nrow[self.fields[0]])
+        rows = int(m.hfield_nrow[self.fields[0]])
         self.spans["half"] = float(m.hfield_size[self.fields[0]][0])
         # each model's heightfields, (rows, width) views of its MjModel's hfield_data written in place, with
         # every window of its corner's road in the heightfield's units (views of one array per corner and
         # elevation: the models' fields differ in their elevation at most)
-        scaled = {}
+        scaled, cells = {}, []
         for cm in self.models:
             for j, f in enumerate(self.fields):
                 elevation = float(cm.model.hfield_size[f][2])
                 if (j, elevation) not in scaled:
                     scaled[j, elevation] = sliding_window_view(
                         ((self.profile[:, j] - self.floor[j]) / elevation).astype(np.float32), width)
-        self.spans["cells"] = [
-            (cm.model.hfield_data[cm.model.hfield_adr[f]:cm.model.hfield_adr[f] + rows * width].reshape(rows, width),
-             scaled[j, float(cm.model.hfield_size[f][2])]) for cm in self.models for j, f in enumerate(self.fields)]
+                adr = cm.model.hfield_adr[f]
+                cells.append((cm.model.hfield_data[adr:adr + rows * width].reshape(rows, width), scaled[j, elevation]))
+        self.spans["cells"] = cells
         steps = len(self.heights) - 1
         if self.rolling:
             lattice = self.spans["lattice"] = RollingLattice.of(self.columns, self.profile, self.radius,
@@ -516,9 +516,7 @@ class RoadDrive:
     def place(self, mocap_pos: np.ndarray, k: int, fraction: float, dt: float, shift: float | None = None) -> None:
         """Put every simulation's roads where they are ``fraction`` of the way through control step ``k``
         (``shift``: the window's offset, :meth:`relay`)."""
-        if "mocap" not in self.spans:      # asked every control step
-            self.spans["mocap"] = _as_slice(np.array(self.mocap, int))
-        at = self.spans["mocap"]
+        at = self._mocap_at()
         if self.tier == "ring" and not self.ramp:
             if "strips" not in self.spans:
                 self.spans["strips"] = self.base[:, :, 0] - self.start, self.base[:, :, 2] + self.floor
@@ -571,7 +569,7 @@ class RoadDrive:
         # the thesis cars' strips, under the wheels: only x moves (a buffer per batch, the rest kept)
         key = ("track", nsub, None if ids is None else tuple(ids))
         if key not in self.spans:
-            base, at = self.base[rows], _as_slice(np.array(self.mocap, int))
+            base, at = self.base[rows], self._mocap_at()
             out = np.repeat(mocap_pos[rows][:, None], nsub, axis=1)
             out[:, :, at, 2] = (base[:, :, 2] + self.floor)[:, None, :]
             self.spans[key] = out, out.reshape(len(out), nsub, -1), base[:, None, :, 0], (np.arange(nsub) + 0.5) / nsub, at
@@ -612,6 +610,12 @@ class RoadDrive:
         touching = force > 0                    # exactly 0 when airborne, and so it stays
         return (np.where(touching, force + self.virtual * sensordata[..., self.acc], 0.0),
                 sensordata[..., at_length])
+
+    def _mocap_at(self) -> slice | np.ndarray:
+        """The roads' mocap ids, as a basic slice where they allow (asked every control step)."""
+        if "mocap" not in self.spans:
+            self.spans["mocap"] = _as_slice(np.array(self.mocap, int))
+        return self.spans["mocap"]
 
     def _sensors(self) -> tuple:
         """The sensordata addresses of the tyres' force, tread and length: basic slices where they allow."""
