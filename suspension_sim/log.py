@@ -529,90 +529,48 @@ def git_revision() -> str:
 
 
 @functools.cache   # started once, early (record() starts it): git runs while the log is built
-def _git_status() -> tuple[Path, subprocess.Popen] | None:
-    """``git status`` started on the checkout holding this package, or None where there is none."""
+def _git_status() -> tuple[subprocess.Popen, subprocess.Popen] | None:
+    """``git rev-parse HEAD`` and ``git status`` started on the checkout holding this package, or None
+    where there is none."""
     root = Path(__file__).resolve().parent.parent
     return _start_status(root)
 
 
-def _start_status(root: Path) -> tuple[Path, subprocess.Popen] | None:
-    """``git status`` started in ``root`` if ``root`` is a checkout (a ``.git`` there: a folder, or a
-    worktree's file), else None: a package installed inside another project's repository (say a
-    virtual environment in it) is not that project's checkout, and must not report its HEAD."""
+def _start_status(root: Path) -> tuple[subprocess.Popen, subprocess.Popen] | None:
+    """``git rev-parse HEAD`` and ``git status`` started (side by side) in ``root`` if ``root`` is a
+    checkout (a ``.git`` there: a folder, or a worktree's file), else None: a package installed inside
+    another project's repository (say a virtual environment in it) is not that project's checkout, and
+    must not report its HEAD."""
     if not (root / ".git").exists():
         return None
     try:
-        return root, subprocess.Popen(["git", "status", "--porcelain", "--untracked-files=no"], cwd=root,
-                                      stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+        return tuple(subprocess.Popen(["git", *args], cwd=root, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
+                                      text=True)
+                     for args in (("rev-parse", "HEAD"), ("status", "--porcelain", "--untracked-files=no")))
     except OSError:   # no git
         return None
 
 
-def _revision(status: tuple[Path, subprocess.Popen] | None) -> str:
-    """The commit of ``status``'s checkout, ``-dirty`` if its ``git status`` lists a change."""
+def _revision(status: tuple[subprocess.Popen, subprocess.Popen] | None) -> str:
+    """The commit that ``status``'s ``git rev-parse`` names, ``-dirty`` if its ``git status`` lists a
+    change; ``unknown`` if either fails or takes more than 5 s."""
     if status is None:
         return "unknown"
-    root, process = status
+    commit, changes = (_answer(process) for process in status)
+    if not commit or changes is None:
+        return "unknown"
+    return commit + ("-dirty" if changes else "")
+
+
+def _answer(process: subprocess.Popen) -> str | None:
+    """A started git command's output, stripped; None if it failed or took more than 5 s."""
     try:
-        changes, _ = process.communicate(timeout=5)
+        out, _ = process.communicate(timeout=5)
     except subprocess.TimeoutExpired:
         process.kill()
         process.communicate()
-        return "unknown"
-    commit = _head_commit(root) if process.returncode == 0 else None
-    if commit is None:
-        return "unknown"
-    return commit + ("-dirty" if changes.strip() else "")
-
-
-def _head_commit(root: Path) -> str | None:
-    """HEAD's commit in checkout ``root``: read from its git folder (HEAD, then the loose or packed
-    ref it names), else asked of ``git rev-parse`` (any other layout, e.g. reftable); None if neither."""
-    try:
-        commit = _read_head(root / ".git")
-    except (OSError, UnicodeDecodeError):
-        commit = None
-    if commit is not None:
-        return commit
-    try:
-        rev = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True, timeout=5)
-    except (OSError, subprocess.SubprocessError):
         return None
-    return rev.stdout.strip() if rev.returncode == 0 and _COMMIT.fullmatch(rev.stdout.strip()) else None
-
-
-_COMMIT = re.compile(r"[0-9a-f]{40}|[0-9a-f]{64}")
-
-
-def _read_head(dot_git: Path) -> str | None:
-    """HEAD's commit from a ``.git`` folder or a worktree's ``.git`` file (``gitdir: <folder>``, its refs
-    in the folder named by its ``commondir``), or None where the layout is not that."""
-    git_dir = dot_git
-    if dot_git.is_file():
-        text = dot_git.read_text().strip()
-        if not text.startswith("gitdir:"):
-            return None
-        git_dir = (dot_git.parent / text[len("gitdir:"):].strip()).resolve()
-    head = (git_dir / "HEAD").read_text().strip()
-    if _COMMIT.fullmatch(head):   # a detached HEAD
-        return head
-    if not head.startswith("ref: refs/"):
-        return None
-    ref = head[len("ref: "):]
-    common = git_dir
-    if (git_dir / "commondir").is_file():
-        common = (git_dir / (git_dir / "commondir").read_text().strip()).resolve()
-    loose = common / ref
-    if loose.is_file():
-        commit = loose.read_text().strip()
-        return commit if _COMMIT.fullmatch(commit) else None
-    packed = common / "packed-refs"
-    if packed.is_file():
-        for line in packed.read_text().splitlines():
-            commit, _, name = line.partition(" ")
-            if name == ref and _COMMIT.fullmatch(commit):
-                return commit
-    return None
+    return out.strip() if process.returncode == 0 else None
 
 
 def log_message(time_ns: int, level: int, message: str) -> bytes:

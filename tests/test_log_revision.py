@@ -1,6 +1,6 @@
 """The log's ``git_revision``: the commit of the checkout the package was imported from, never that of
-another project's repository it happens to be installed in; HEAD read from the git folder equals
-``git rev-parse HEAD`` (the reference) in a plain checkout, a worktree, with packed refs, detached.
+another project's repository it happens to be installed in; git's own answer in a plain checkout, a
+worktree, with packed refs, detached.
 
 Real git repositories in temporary folders, and a copy of the package imported by a new Python.
 """
@@ -68,7 +68,7 @@ def test_a_checkout_of_the_package_reports_its_head_and_changes(tmp_path):
 
 
 @pytest.mark.parametrize("layout", ["loose", "packed", "detached", "worktree"])
-def test_head_read_from_the_git_folder_is_git_rev_parse(tmp_path, layout):
+def test_the_revision_is_git_rev_parse_in_every_layout(tmp_path, layout):
     repo = _repository(tmp_path / "repo")
     (repo / "README").write_text("second\n")
     _git(repo, "commit", "-q", "-am", "second")
@@ -82,7 +82,6 @@ def test_head_read_from_the_git_folder_is_git_rev_parse(tmp_path, layout):
         root = tmp_path / "tree"
         _git(repo, "worktree", "add", "-q", "-b", "other", str(root), "HEAD~1")
         assert (root / ".git").is_file()
-    assert log._read_head(root / ".git") == _git(root, "rev-parse", "HEAD")
     assert log._revision(log._start_status(root)) == _git(root, "rev-parse", "HEAD")
 
 
