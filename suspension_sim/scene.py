@@ -240,7 +240,6 @@ def _doubles_at(template: bytes, sentinel: np.ndarray) -> list[int] | None:
     return out
 
 
-@functools.cache
 def _words(data: bytes) -> tuple[bytes, ...]:
     """``data`` cut into 8-byte words."""
     return tuple(data[i:i + 8] for i in range(0, len(data), 8))
