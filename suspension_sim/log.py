@@ -236,16 +236,13 @@ def pack_run_signals(a: np.ndarray) -> list[bytes]:
     """``a`` (simulations x ticks x fields) as one Signals message per tick (format 3) holding every
     simulation's SimulationSignals."""
     nsim, rows, n = a.shape
-    _, layout = _run_layout(nsim, n)
-    rec = np.tile(_template(nsim, n, True), (rows, 1))
-    for i, (_, at) in enumerate(layout):
-        _write_values(rec, at, a[i])
-    return _split(rec)
+    return _pack_run_parts([(0, 0, a)], nsim, rows, n)
 
 
 def _pack_run_parts(parts: list[tuple[int, int, np.ndarray]], nsim: int, rows: int, n: int) -> list[bytes]:
-    """:func:`pack_run_signals` of the array that ``parts`` (:func:`_signal_parts`) tile: each part
-    written straight into the messages, without the array."""
+    """:func:`pack_run_signals` of the array that ``parts`` (``(first tick, first field, (simulations x
+    ticks x fields))``, :func:`_signal_parts`) tile: each part written straight into the messages,
+    without the array."""
     _, layout = _run_layout(nsim, n)
     rec = np.tile(_template(nsim, n, True), (rows, 1))
     blocks = _blocks(n)
