@@ -21,5 +21,5 @@ setup(
                                      exclude=["suspension_sim.__pycache__", "suspension_sim.*.__pycache__"]),
     package_data={"suspension_sim.data": [f"**/{p}" for p in PATTERNS]},
     ext_modules=[Extension("suspension_sim._closedloop", sources=["suspension_sim/_closedloop.c"],
-                           extra_compile_args=["-O2"], optional=True)],
+                           extra_compile_args=["-O2", "-ffp-contract=off"], optional=True)],
 )

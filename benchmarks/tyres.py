@@ -20,7 +20,8 @@ the ring with its heightfields holding the whole road (``road_window = None``)
 instead of the window the runner re-lays every control step; ``rolling``: the
 car rolling over still strips (``rolling = true``; the thesis cars), each a window
 of the road moved along every control step, and ``rolling whole``: the same with
-the whole road in them.
+the whole road in them; ``contact run``: the contact tier's run (both on the compiled C loop,
+which moves every tier's roads).
 
 Costs are CPU time of this process (``time.process_time``), per simulated
 physics step.
@@ -122,7 +123,8 @@ def main(argv=None) -> int:
                   f"{min(c for _, c in pairs) * 1e6:11.2f} {ratio:5.2f}x")
     duration = 0.4 if a.quick else 1.5
     print(f"\n{'ring tier':16s} {'integrator':12s} {'point µs':>9s} {'ring µs':>9s} {'ratio':>6s} {'whole':>7s} "
-          f"{'rolling':>8s} {'rolling whole':>13s}  (target <= 10x; runs at a {CONTROL * 1e3:g} ms control step)")
+          f"{'rolling':>8s} {'rolling whole':>13s} {'contact run':>11s}  (target <= 10x; runs at a {CONTROL * 1e3:g} ms "
+          "control step)")
     for name in NAMES:
         for integrator in ("RK4", "implicitfast"):
             runs = [ring_run(name, integrator, "point", duration), ring_run(name, integrator, "ring", duration),
@@ -130,10 +132,13 @@ def main(argv=None) -> int:
             if name != "quanser-bench":     # nothing travels on the bench
                 runs += [ring_run(name, integrator, "ring", duration, rolling=True),
                          ring_run(name, integrator, "ring", duration, window=False, rolling=True)]
+            runs.append(ring_run(name, integrator, "contact", duration))
             costs = [[run_cost(r) for r in runs] for _ in range(a.repeat)]
-            ratio = lambda i: f"{np.median([c[i] / c[0] for c in costs]):.2f}x" if i < len(runs) else "-"
+            ratio = lambda i: f"{np.median([c[i] / c[0] for c in costs]):.2f}x" if i < len(runs) - 1 else "-"
+            contact = f"{np.median([c[-1] / c[0] for c in costs]):.2f}x"
             print(f"{name:16s} {integrator:12s} {min(c[0] for c in costs) * 1e6:9.2f} "
-                  f"{min(c[1] for c in costs) * 1e6:9.2f} {ratio(1):>6s} {ratio(2):>7s} {ratio(3):>8s} {ratio(4):>13s}")
+                  f"{min(c[1] for c in costs) * 1e6:9.2f} {ratio(1):>6s} {ratio(2):>7s} {ratio(3):>8s} {ratio(4):>13s}"
+                  f" {contact:>11s}")
     return 0
 
 

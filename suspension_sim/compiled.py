@@ -6,6 +6,16 @@ and applies the folded law between control samples, so no Python runs
 between physics steps.  ctypes releases the GIL for the call, so threads run
 disjoint groups of simulations on the cores.
 
+On a contact tyre tier the loop also moves each simulation's road as
+:class:`~suspension_sim.tyres.RoadDrive` moves it on ``Batch`` (the roads'
+heights; the ring's windows of road into its own heightfields and its
+strips' mocap bodies; one ``mj_forward`` a control step for the sensors;
+the ring's depth guard), so
+the two engines give the same trajectories, bit for bit where the law's
+sums are (``tests/test_tyres_rolling.py``).  What needs Python (a rolling
+car off its track, a rolling ring that may have sunk too deep) ends a
+simulation's C call with an event the runner answers.
+
 The extension is optional (``setup.py``); :func:`unavailable` says why it
 cannot be used, and the runner then uses its numpy loop.
 
@@ -18,6 +28,7 @@ models can raise one in ``mj_step``; a model that might should run with
 """
 from __future__ import annotations
 
+import copy
 import ctypes
 import importlib
 from concurrent.futures import ThreadPoolExecutor
@@ -30,9 +41,30 @@ _D = _P(ctypes.c_double)
 _I = _P(ctypes.c_int)
 
 
+_F = _P(ctypes.c_float)
+
+
+class _SimRoad(ctypes.Structure):
+    _fields_ = [("mocap_pos", _D), ("sensordata", _D), ("cells", _P(_F)), ("profile", _P(_F))]
+
+
 class _Sim(ctypes.Structure):
     _fields_ = [("m", ctypes.c_void_p), ("d", ctypes.c_void_p), ("qpos", _D), ("qvel", _D), ("act", _D),
-                ("ctrl", _D), ("force", _D), ("length", _D)]
+                ("ctrl", _D), ("force", _D), ("length", _D), ("road", _P(_SimRoad))]
+
+
+class _Road(ctypes.Structure):
+    _fields_ = [("forward", ctypes.c_void_p)] + [(n, ctypes.c_int) for n in (
+        "ncorner", "vertical", "ramp", "rolling", "windowed", "nrows", "width", "nsensor", "stride", "pad", "surge_q", "surge_v")] + [
+        (n, ctypes.c_double) for n in ("h", "half", "start", "speed", "deepest")] + [
+        (n, _I) for n in ("mocap", "at_tread", "at_length", "window")] + [
+        (n, _D) for n in ("columns", "heights", "x0", "z", "fraction", "rest", "rec_sensors")] + [
+        (n, _I) for n in ("event", "resume", "laid", "override_k", "override_j0")] + [("sunk", _D)]
+
+ROAD_SCALARS = ("ncorner", "vertical", "ramp", "rolling", "windowed", "nrows", "width", "nsensor", "stride", "pad", "surge_q", "surge_v",
+                "h", "half", "start", "speed", "deepest")
+ROAD_INTS = ("mocap", "at_tread", "at_length", "window")
+ROAD_DOUBLES = ("columns", "heights", "x0", "z", "fraction", "rest")
 
 
 class _Loop(ctypes.Structure):
@@ -43,13 +75,13 @@ class _Loop(ctypes.Structure):
                 ("check_every", ctypes.c_int), ("dt", ctypes.c_double), ("runaway", ctypes.c_double),
                 ("command_limit", ctypes.c_double),
                 ("F", _D), ("c", _D), ("s_offset", _D), ("T", _D), ("rec_s", _D), ("rec_ctrl", _D),
-                ("rec_force", _D), ("rec_length", _D), ("stopped_at", _I), ("reason", _I)]
+                ("rec_force", _D), ("rec_length", _D), ("stopped_at", _I), ("reason", _I), ("road", _P(_Road))]
 
 
 class MujocoInternals:
     """The one place that reaches past MuJoCo's public Python API, for the C loop.
 
-    The loop needs the C functions ``mj_step`` and ``mj_getState`` of the very
+    The loop needs the C functions ``mj_step``, ``mj_forward`` and ``mj_getState`` of the very
     ``libmujoco`` the bindings loaded (a second copy of the library would be a
     different MuJoCo), and the C addresses of ``MjModel``/``MjData``.  The
     bindings expose neither publicly (checked in MuJoCo 4.1: no library
@@ -67,6 +99,7 @@ class MujocoInternals:
 
     def __init__(self, library: ctypes.CDLL):
         self.mj_step = ctypes.cast(library.mj_step, ctypes.c_void_p)
+        self.mj_forward = ctypes.cast(library.mj_forward, ctypes.c_void_p)
         self.mj_getState = ctypes.cast(library.mj_getState, ctypes.c_void_p)
 
     @classmethod
@@ -138,6 +171,9 @@ class CompiledSims:
     def __init__(self, models: list[mujoco.MjModel], key: int, threads: int):
         if _WHY:
             raise RuntimeError(_WHY)
+        # a model shared by two simulations is copied: the ring tier writes each one's heightfields
+        seen: set[int] = set()
+        models = [m if id(m) not in seen and not seen.add(id(m)) else copy.copy(m) for m in models]
         self.models = models
         self.datas = [mujoco.MjData(m) for m in models]
         for m, d in zip(models, self.datas):
@@ -168,15 +204,27 @@ class CompiledSims:
         """``(nsim, mjNWARNING)`` warning counters."""
         return np.array([[w.number for w in d.warning] for d in self.datas])
 
+    def sensordata(self) -> np.ndarray:
+        """``(nsim, nsensordata)``: every simulation's sensors now."""
+        return np.array([d.sensordata for d in self.datas])
+
     def loop(self, *, N, nsub, dt, runaway, command_limit, check_every, F, c, s_offset, T, rec_s, rec_ctrl,
-             rec_force, rec_length) -> "_Run":
-        """Bind the arrays of one run; :meth:`_Run.run` then steps samples ``[k0, k1)``."""
+             rec_force, rec_length, road: dict | None = None, on_event=None) -> "_Run":
+        """Bind the arrays of one run; :meth:`_Run.run` then steps samples ``[k0, k1)``.
+
+        ``road``: the ring tier's road (:meth:`~suspension_sim.tyres.RoadDrive.compiled_road`, with
+        ``rec_sensors``, ``(N, nsim, nsensordata)``, the record of each step's sensors); ``on_event(run, i,
+        kind, k)`` is then called for what the loop leaves to Python, before simulation ``i`` goes on from
+        sample ``k``: ``kind`` 2, its car is off its track at sample ``k`` (set ``run.override_k[i] = k`` and
+        ``run.override_j0[i]`` to its window); 1, guard its ring after step ``k - 1`` (set
+        ``run.stopped_at[i] = k``, ``run.reason[i] = 6`` and ``run.sunk[i]`` if it sank too deep).
+        """
         m = self.models[0]
         return _Run(self, N=N, nsub=nsub, dt=dt, runaway=runaway, command_limit=command_limit,
                     check_every=check_every,
                     nq=m.nq, nv=m.nv, na=m.na, nctrl=m.nu, nx=T.shape[1],
                     arrays=dict(F=F, c=c, s_offset=s_offset, T=T, rec_s=rec_s, rec_ctrl=rec_ctrl,
-                                rec_force=rec_force, rec_length=rec_length))
+                                rec_force=rec_force, rec_length=rec_length), road=road, on_event=on_event)
 
 
 def _forward(m: mujoco.MjModel, d: mujoco.MjData) -> None:
@@ -203,14 +251,19 @@ def _wait_all(jobs) -> None:
         raise KeyboardInterrupt
 
 
+def _checked(name: str, a: np.ndarray, dtype) -> np.ndarray:
+    if not (a.flags.c_contiguous and a.dtype == dtype):
+        raise ValueError(f"{name} must be C-contiguous {np.dtype(dtype).name}")
+    return a
+
+
 class _Run:
     def __init__(self, sims: CompiledSims, *, N, nsub, dt, runaway, command_limit, check_every, nq, nv, na,
-                 nctrl, nx, arrays):
+                 nctrl, nx, arrays, road=None, on_event=None):
         n = len(sims.models)
         self.sims = sims
         for name, a in arrays.items():
-            if not (a.flags.c_contiguous and a.dtype == np.float64):
-                raise ValueError(f"{name} must be C-contiguous float64")
+            _checked(name, a, np.float64)
         self.arrays = arrays     # kept alive while C holds their addresses
         self.stopped_at = np.full(n, -1, np.intc)
         self.reason = np.zeros(n, np.intc)
@@ -221,20 +274,54 @@ class _Run:
         for name, a in arrays.items():
             setattr(L, name, _ptr(a))
         L.stopped_at, L.reason = _ptr(self.stopped_at, _I), _ptr(self.reason, _I)
+        self.road, self.on_event = None, on_event
+        if road is not None:
+            self._bind_road(L, road, n)
         self.L = L
         t = sims.threads
         bounds = np.linspace(0, n, t + 1).round().astype(int)
         self.groups = [(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
         self.pool = ThreadPoolExecutor(len(self.groups)) if len(self.groups) > 1 else None
 
+    def _bind_road(self, L: _Loop, road: dict, n: int) -> None:
+        """The ring tier's road (:meth:`CompiledSims.loop`) into ``L`` and each simulation's ``_Sim``."""
+        R = _Road(forward=_MUJOCO.mj_forward, **{k: road[k] for k in ROAD_SCALARS})
+        kept = {k: _checked(k, road[k], np.intc) for k in ROAD_INTS}
+        kept |= {k: _checked(k, road[k], np.float64) for k in ROAD_DOUBLES + ("rec_sensors",)}
+        self.event, self.resume = np.zeros(n, np.intc), np.zeros(n, np.intc)
+        self.laid, self.override_k = np.full(n, -1, np.intc), np.full(n, -1, np.intc)
+        self.override_j0, self.sunk = np.zeros(n, np.intc), np.zeros(n)
+        for k in ("event", "resume", "laid", "override_k", "override_j0", "sunk"):
+            kept[k] = getattr(self, k)
+        for k, a in kept.items():
+            setattr(R, k, _ptr(a, _I if a.dtype == np.intc else _D))
+        self.road = (R, kept, [])   # kept alive while C holds their addresses
+        for s, d, cells, roads in zip(self.sims._sims, self.sims.datas, road["cells"], road["roads"]):
+            cells = [_checked("cells", c, np.float32) for c in cells]
+            roads = [_checked("roads", r, np.float32) for r in roads]
+            at = (_F * max(len(cells), 1))(*[_ptr(c, _F) for c in cells])
+            of = (_F * max(len(roads), 1))(*[_ptr(r, _F) for r in roads])
+            sim_road = _SimRoad(mocap_pos=_ptr(d.mocap_pos), sensordata=_ptr(d.sensordata),
+                                cells=ctypes.cast(at, _P(_F)), profile=ctypes.cast(of, _P(_F)))
+            self.road[2].append((cells, roads, at, of, sim_road))
+            s.road = ctypes.pointer(sim_road)
+        L.road = ctypes.pointer(R)
+
     def run(self, k0: int, k1: int) -> None:
         """Control samples ``[k0, k1)`` of every simulation (``k1 <= N + 1``)."""
         L, sims = ctypes.byref(self.L), self.sims._sims
         if self.pool is None:
             _LIB.cl_run(L, sims, 0, len(sims), k0, k1)
+        else:   # each job holds this _Run, so its arrays outlive the threads that write them
+            _wait_all([self.pool.submit(self._run_group, L, sims, a, b, k0, k1) for a, b in self.groups])
+        if self.road is None:
             return
-        # each job holds this _Run, so its arrays outlive the threads that write them
-        _wait_all([self.pool.submit(self._run_group, L, sims, a, b, k0, k1) for a, b in self.groups])
+        while self.event.any():   # what the loop left to Python, a simulation at a time
+            for i in np.flatnonzero(self.event).tolist():
+                kind, k = int(self.event[i]), int(self.resume[i])
+                self.event[i] = 0
+                self.on_event(self, i, kind, k)
+                _LIB.cl_run(L, sims, i, i + 1, k, k1)
 
     def _run_group(self, L, sims, i0, i1, k0, k1) -> None:
         _LIB.cl_run(L, sims, i0, i1, k0, k1)

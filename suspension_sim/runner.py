@@ -269,11 +269,15 @@ class _Compiled(_BatchModels):
     """The MuJoCo side as one MjData per simulation, stepped by the C loop (:mod:`.compiled`)."""
 
     def __init__(self, layout: _BatchModels, models: list[CompiledModel], threads: int | None = None,
-                 drive: None = None):
+                 drive: tyres.RoadDrive | None = None):
         vars(self).update(vars(layout))   # the layout run_batch already built
-        self.drive = None
+        self.drive = drive
         threads = threads or min(self.nsim, os.cpu_count() or 1)
         self.sims = compiled.CompiledSims([c.model for c in models], models[0].key, threads)
+
+    @property
+    def sensors(self) -> np.ndarray:
+        return self.sims.sensordata()
 
     def set_initial(self, s0: np.ndarray) -> None:
         self.sims.set_state_offsets(s0)
@@ -317,8 +321,7 @@ def run_batch(models: list[CompiledModel], heights: np.ndarray, controller: Cont
         or rate limit (the folded law); ``"batch"``: numpy between
         ``mujoco.batch.Batch`` steps; ``"auto"``: compiled where it applies
         and is built, else batch.  Both give the same trajectories, up to
-        the rounding of the law's sums.  A contact tyre tier runs on ``"batch"``, which moves its roads
-        (:mod:`.tyres`).
+        the rounding of the law's sums, on every tyre tier (both move the roads as :mod:`.tyres` says).
     road : Road, optional
         The scenario's road: the ring tyre lays its heightfield from it.
     on_chunk : callable, optional
@@ -348,11 +351,9 @@ def run_batch(models: list[CompiledModel], heights: np.ndarray, controller: Cont
     plan = _Plan(layout, first, heights, controller, settings, actuator, stage, N, preview)
     folds = plan.folds and not settings.delay and stage.max_step is None
     drive = tyres.drive(models, heights, road)
-    use_c = folds and engine != "batch" and drive is None and not compiled.unavailable()
+    use_c = folds and engine != "batch" and not compiled.unavailable()
     if engine == "compiled" and not use_c:
-        why = ("the rolling ring's tyres are read from its contact sensors" if drive is not None and drive.rolling else
-               f"the {first.options.tyre!r} tyre's road moves between physics steps" if drive is not None else
-               compiled.unavailable() or "the law does not fold (dynamic, delayed, rate-limited or per-simulation)")
+        why = compiled.unavailable() or "the law does not fold (dynamic, delayed, rate-limited or per-simulation)"
         raise SuspensionSimError(f"the compiled loop cannot run this: {why}", key="engine")
     engine = "compiled" if use_c else "batch"
     if drive is not None:
@@ -592,16 +593,22 @@ def _compiled_loop(sim, plan, rec, stage, settings, status, alive, N, nsub, repo
     """
     dt = settings.control_step
     F, cbase = plan.fold()
+    road = None
+    if sim.drive is not None:
+        road = sim.drive.compiled_road(sim.sims.models, dt, nsub) | {"rec_sensors": rec.sensors}
     run = sim.sims.loop(N=N, nsub=nsub, dt=dt, runaway=settings.runaway, command_limit=settings.command_limit,
                         check_every=_CHECK_EVERY, F=F,
                         c=cbase, s_offset=sim.s_offset, T=np.ascontiguousarray(sim.T), rec_s=rec.s,
-                        rec_ctrl=rec.ctrl, rec_force=rec.force, rec_length=rec.length)
+                        rec_ctrl=rec.ctrl, rec_force=rec.force, rec_length=rec.length, road=road,
+                        on_event=lambda run, i, kind, k: _ring_event(sim, rec, dt, run, i, kind, k))
     done = 0   # samples whose states (and inputs, below N) are all recorded
     interrupted = False
 
     def note_stops(last: int) -> None:
         for i in np.flatnonzero(alive & (run.stopped_at >= 0) & (run.stopped_at <= last)):
-            status[i] = _stopped(float(run.stopped_at[i] * dt), int(run.reason[i]), settings)
+            t, reason = float(run.stopped_at[i] * dt), int(run.reason[i])
+            status[i] = (Status(False, t, sim.drive.sunk_reason(float(run.sunk[i]))) if reason == _SUNK
+                         else _stopped(t, reason, settings))
             alive[i] = False
 
     try:
@@ -621,6 +628,21 @@ def _compiled_loop(sim, plan, rec, stage, settings, status, alive, N, nsub, repo
     note_stops(last)
     if interrupted:
         raise _Interrupted(last)
+
+
+_SUNK = 6   # the compiled loop's reason for a ring that sank deeper than its window allows for
+
+
+def _ring_event(sim, rec, dt: float, run, i: int, kind: int, k: int) -> None:
+    """What the compiled loop leaves to Python on the ring tier (:meth:`.compiled.CompiledSims.loop`)."""
+    d = sim.sims.datas[i]
+    q, v = sim.drive.surge
+    if kind == 2:     # a rolling car off its track: its window from where it is
+        run.override_k[i], run.override_j0[i] = k, sim.drive.off_track_window(float(d.qpos[q]), float(d.qvel[v]), k, dt)
+        return
+    sunk = sim.drive.car_sunk(float(d.qpos[q]), rec.sensors[k - 1, i])   # after step k - 1
+    if sunk > sim.drive.spans["deepest"]:
+        run.stopped_at[i], run.reason[i], run.sunk[i] = k, _SUNK, sunk
 
 
 class _Plan:

@@ -20,7 +20,8 @@ moves and whose contact forces it reads (the ``tyre_force_<c>`` and
     out at ``x = s0 + v t``, so the wheel centre passes over exactly the
     point tier's heights; each physics step the strip is put where the
     wheel is at the middle of the step (all of a control step's positions
-    in one ``mujoco.batch.Batch.rollout`` call, which sets them in C).  A
+    in one ``mujoco.batch.Batch.rollout`` call, which sets them in C; the
+    compiled loop sets them itself, from :meth:`RoadDrive.compiled_road`).  A
     run's strips hold only a window of the road (``road_window``: the cells
     a ring can touch in a control step, :func:`ring_windows`), re-laid every
     control step (:meth:`RoadDrive.relay`): MuJoCo collides a ring with every
@@ -444,23 +445,17 @@ class RoadDrive:
         """Ring, windowed: every control step's window (its first column) along the car's track, at once."""
         if batch.models is None:      # one simulation: the batch reads the model itself, edits included
             batch.set_models([cm.model for cm in self.models])
+        self._plan(dt, nsub)
+        # each model's heightfields, (rows, width) views of its MjModel's hfield_data written in place, with
+        # every window of its corner's road (sliding views of the scaled road)
+        self.spans["cells"] = [(cells, sliding_window_view(road, cells.shape[1]))
+                               for cells, road in self._cells([cm.model for cm in self.models])]
+
+    def _plan(self, dt: float, nsub: int) -> None:
+        """Ring, windowed: the window's size, and each control step's window and rigid-ring heights."""
         m = self.models[0].model
         width = self.spans["width"] = int(m.hfield_ncol[self.fields[0]])
-        rows = int(m.hfield_nrow[self.fields[0]])
         self.spans["half"] = float(m.hfield_size[self.fields[0]][0])
-        # each model's heightfields, (rows, width) views of its MjModel's hfield_data written in place, with
-        # every window of its corner's road in the heightfield's units (views of one array per corner and
-        # elevation: the models' fields differ in their elevation at most)
-        scaled, cells = {}, []
-        for cm in self.models:
-            for j, f in enumerate(self.fields):
-                elevation = float(cm.model.hfield_size[f][2])
-                if (j, elevation) not in scaled:
-                    scaled[j, elevation] = sliding_window_view(
-                        ((self.profile[:, j] - self.floor[j]) / elevation).astype(np.float32), width)
-                adr = cm.model.hfield_adr[f]
-                cells.append((cm.model.hfield_data[adr:adr + rows * width].reshape(rows, width), scaled[j, elevation]))
-        self.spans["cells"] = cells
         steps = len(self.heights) - 1
         if self.rolling:
             lattice = self.spans["lattice"] = RollingLattice.of(self.columns, self.profile, self.radius,
@@ -471,6 +466,71 @@ class RoadDrive:
                                                     track_positions(self.start, self.speed, dt, nsub, np.arange(steps)))
         self.spans[dt, nsub] = self._centred(span, width, np.arange(steps))
         self.spans["deepest"] = self.deepest
+
+    def _cells(self, models) -> list[tuple[np.ndarray, np.ndarray]]:
+        """``(heightfield, road)`` per model and corner: the heightfield's ``(rows, width)`` view of the
+        MjModel's ``hfield_data``, and the corner's whole road in the heightfield's units (float32; one array
+        per corner and elevation: the models' fields differ in their elevation at most)."""
+        scaled, out = {}, []
+        for m in models:
+            for j, f in enumerate(self.fields):
+                rows, width, elevation = int(m.hfield_nrow[f]), int(m.hfield_ncol[f]), float(m.hfield_size[f][2])
+                if (j, elevation) not in scaled:
+                    scaled[j, elevation] = ((self.profile[:, j] - self.floor[j]) / elevation).astype(np.float32)
+                adr = m.hfield_adr[f]
+                out.append((m.hfield_data[adr:adr + rows * width].reshape(rows, width), scaled[j, elevation]))
+        return out
+
+    def compiled_road(self, models, dt: float, nsub: int) -> dict:
+        """What the compiled loop needs to move the roads of simulations on ``models`` (an ``MjModel`` each,
+        not shared) as :meth:`advance` moves them and to guard their rings as :meth:`guard` does
+        (``_closedloop.c``'s ``cl_road``): arrays by name, and ``cells``, ``roads`` per simulation and
+        corner (the ring's heightfields to write, the roads to copy windows from)."""
+        steps = len(self.heights) - 1
+        n, corners = len(models), len(self.mocap)
+        vertical = self.tier != "ring" or self.ramp    # a contact road, the bench's plate: heights alone
+        x0 = self.base[:, :, 0] - self.start if self.rolling else self.base[:, :, 0]
+        z = self.base[:, :, 2] if vertical else self.base[:, :, 2] + self.floor
+        out = dict(ncorner=corners, vertical=int(vertical), ramp=int(self.ramp), rolling=int(self.rolling),
+                   windowed=int(self.windowed), nrows=0, width=0,
+                   nsensor=int(models[0].nsensordata), stride=0, pad=0, surge_q=0, surge_v=0, h=0.0, half=0.0,
+                   start=float(self.start), speed=float(self.speed), deepest=0.0,
+                   mocap=np.array(self.mocap, np.intc), at_tread=np.asarray(self.tread, np.intc),
+                   at_length=np.asarray(self.length, np.intc), window=np.zeros(max(steps, 1), np.intc),
+                   columns=np.ascontiguousarray(self.columns, float),
+                   heights=np.ascontiguousarray(self.heights, float), x0=np.ascontiguousarray(x0),
+                   z=np.ascontiguousarray(z),
+                   fraction=(np.arange(nsub) + 0.5) / nsub, rest=np.zeros((max(steps, 1), corners)),
+                   cells=[[] for _ in range(n)], roads=[[] for _ in range(n)])
+        if self.rolling and self.surge:
+            out.update(surge_q=self.surge[0], surge_v=self.surge[1])
+        if not self.windowed:
+            return out
+        self._plan(dt, nsub)
+        for at, (cells, road) in enumerate(self._cells(models)):
+            out["cells"][at // corners].append(cells)
+            out["roads"][at // corners].append(road)
+        out.update(nrows=int(out["cells"][0][0].shape[0]), width=self.spans["width"], half=self.spans["half"],
+                   deepest=float(self.spans["deepest"]), window=np.ascontiguousarray(self.spans[dt, nsub], np.intc))
+        if self.rolling:
+            lattice = self.spans["lattice"]
+            out.update(stride=lattice.stride, pad=lattice.pad, h=lattice.h, rest=np.ascontiguousarray(lattice.highest))
+        else:
+            out["rest"] = np.ascontiguousarray(self.spans["rest"])
+        return out
+
+    def off_track_window(self, x: float, v: float, k: int, dt: float) -> int:
+        """Rolling ring, windowed: the first column of control step ``k``'s window for a car at ``x`` (m from
+        its start) at speed ``v`` off its track (:meth:`relay`'s, for one car)."""
+        span = self.spans["lattice"].window(np.array([x]), np.array([v]), dt)
+        return int(self._centred(np.array([span]), self.spans["width"], [k])[0])
+
+    def car_sunk(self, x: float, sensordata: np.ndarray) -> float:
+        """Rolling ring, windowed: how deep (m) the ring of a car at ``x`` with these sensors sank below its
+        rigid ring there (:meth:`guard`'s, for one car)."""
+        at_tread, at_length = self._sensors()[1:]
+        bottom = sensordata[at_length] + sensordata[at_tread]
+        return float((self.spans["lattice"].heights(np.array([x]))[0] - bottom).max())
 
     def _centred(self, span: np.ndarray, width: int, steps) -> np.ndarray:
         """The first column of each control step's window of ``width`` columns, centred on its ``span``
@@ -492,10 +552,13 @@ class RoadDrive:
         if self.spans.get("sunk") is None:    # none sank so deep at the last guard (or no window)
             return []
         sunk, deepest = self.spans["sunk"], self.spans["deepest"]
-        return [(int(i), f"stopped: a ring sank {sunk[i] * 1e3:.3g} mm into the road, deeper than its road window "
-                         f"allows for ({deepest * 1e3:.3g} mm; physics.road_window): its contact is unstable at this "
-                         f"physics step or the road is too violent for it")
-                for i in np.flatnonzero(alive & (sunk > deepest))]
+        return [(int(i), self.sunk_reason(float(sunk[i]))) for i in np.flatnonzero(alive & (sunk > deepest))]
+
+    def sunk_reason(self, sunk: float) -> str:
+        """Why a simulation whose ring sank ``sunk`` (m) was stopped (:meth:`too_deep`)."""
+        return (f"stopped: a ring sank {sunk * 1e3:.3g} mm into the road, deeper than its road window allows "
+                f"for ({self.spans['deepest'] * 1e3:.3g} mm; physics.road_window): its contact is unstable at "
+                f"this physics step or the road is too violent for it")
 
     def _rest(self, k: int) -> np.ndarray:
         """The rigid rings' height at the end of control step ``k`` (a rolling car's: the highest within

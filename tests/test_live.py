@@ -208,7 +208,7 @@ def test_the_runners_chunks_are_the_finished_runs_prefixes_and_their_messages_th
     r = build_run(s)
     chunks: list[Trajectories] = []
     tr = r.simulate(engine=engine, on_chunk=chunks.append, chunk=0.02)
-    assert tr.engine == ("batch" if case in ("dynamic", "contact", "rolling ring") else case)
+    assert tr.engine == ("batch" if case == "dynamic" else "compiled" if case in ("contact", "rolling ring") else case)
     N = tr.command.shape[1]
     assert len(chunks) >= 5 and chunks[-1].command.shape[1] == N
     sizes = [c.command.shape[1] for c in chunks]

@@ -35,7 +35,7 @@ def _leftovers(folder: Path) -> list[str]:
 
 @pytest.mark.parametrize("name, duration, engine", [("bench_sof_15s", None, "compiled"),
                                                     ("quarter_step_lqr_20", 0.5, "compiled"),
-                                                    ("quarter_cleat_ring_rolling", 0.12, "batch")])
+                                                    ("quarter_cleat_ring_rolling", 0.12, "compiled")])
 def test_the_cli_writes_write_runs_bytes(name, duration, engine, tmp_path, capsys):
     path = _shipped(name, tmp_path, duration)
     cli = tmp_path / "cli.mcap"

@@ -307,7 +307,7 @@ def test_a_shipped_scenario_on_the_contact_tier_has_the_point_tiers_metrics(scen
         s = replace(s, loop=replace(s.loop, duration=duration))
     r_point, tr_point, point = run_metrics(s, points)
     r_contact, tr_contact, contact = run_metrics(on_tier(s, "contact"), points)
-    assert tr_contact.engine == "batch" and r_contact.models[0].options.tyre == "contact"
+    assert tr_contact.engine == "compiled" and r_contact.models[0].options.tyre == "contact"
     assert all(m.ok for m in point + contact)
     worst = max(max(metric_rel(c, p).values()) for c, p in zip(contact, point))
     assert worst <= 1e-4
@@ -375,10 +375,29 @@ def test_a_wrong_tyre_setting_is_a_one_line_error_naming_its_key(physics, key, w
     assert len(err.splitlines()) == 1 and err.startswith("error:") and key in err and words in err, err
 
 
-def test_the_compiled_engine_refuses_a_contact_tier_in_one_line():
-    s = on_tier(parse_scenario(load_toml_text(quarter_step('kind = "passive"', 0.1))), "contact")
-    with pytest.raises(SuspensionSimError, match="the 'contact' tyre's road moves between physics steps"):
-        build_run(s).simulate(engine="compiled")
+@pytest.mark.parametrize("model,tyre,integrator", [("thesis-quarter", "contact", "RK4"),
+                                                   ("thesis-full", "contact", "implicitfast"),
+                                                   ("quanser-bench", "contact", "RK4"),
+                                                   ("quanser-bench", "ring", "implicitfast")])
+def test_the_compiled_loop_moves_the_contact_roads_as_the_batch_engine_does(model, tyre, integrator):
+    """A contact road held at each sample's height, the bench's plate ramping within the step (and its ring):
+    on the compiled C loop as on mujoco.batch.Batch, passive (the law's sums, which C and numpy round
+    differently, exactly zero on both), two cars over a bump that lifts the wheels' load: every
+    trajectory bit for bit (the ring's strips: tests/test_tyres_rolling.py)."""
+    if model == "quanser-bench":
+        text = BENCH_BUMP.format(tyre=tyre, controller="", duration=1.0)
+        text = text.replace('kind = "artifact"\npath = ""', 'kind = "passive"').replace("amplitude = 0.002", "amplitude = 0.01")
+    else:
+        text = SMOOTH.format(model=model, tyre=tyre, controller="").replace('kind = "artifact"\npath = ""', 'kind = "passive"')
+        text = text.replace("[physics]", "[model.uncertainty]\nM_c = 0.2\n[physics]").replace("length = 10.0", "length = 1.0")
+        text = text.replace("control_step = 2e-4", "control_step = 1e-3").replace("duration = 1.5", "duration = 0.6")
+    s = parse_scenario(load_toml_text(text.replace("[physics]", f'[physics]\nintegrator = "{integrator}"')))
+    on_c, on_batch = (build_run(s).simulate(engine=e) for e in ("compiled", "batch"))
+    assert on_c.engine == "compiled" and on_batch.engine == "batch" and on_c.nsim >= 2
+    assert all(st.ok for st in on_c.status + on_batch.status)
+    for name in ("x", "qpos", "qvel", "ctrl", "strut_force", "tyre_force", "tyre_length"):
+        np.testing.assert_array_equal(getattr(on_c, name), getattr(on_batch, name), err_msg=name)
+    assert np.ptp(on_c.tyre_force, axis=1).max() > 0.02 * np.abs(on_c.tyre_force).max()   # the road moved the load
 
 
 SMOOTH = """
@@ -481,7 +500,7 @@ def test_the_bench_ring_tier_in_the_runner_has_the_point_tiers_states_and_metric
                                                                            duration=3.0))))
             for t in ("point", "ring")}
     (r_point, tr_point, point), (_, tr_ring, ring) = runs["point"], runs["ring"]
-    assert tr_ring.engine == "batch" and all(m.ok for m in point + ring)
+    assert tr_ring.engine == "compiled" and all(m.ok for m in point + ring)
     assert np.abs(tr_ring.x - tr_point.x).max() / np.abs(tr_point.x).max() <= 5e-3
     for a, b in zip(ring, point):
         assert max(v for k, v in metric_rel(a, b).items() if k != "dynamic_load_ratio") <= 2e-2
@@ -539,11 +558,17 @@ def test_the_rings_road_window_runs_as_the_whole_road(road):
         assert np.abs(a.tyre_force - b.tyre_force).max() <= tolerance * np.abs(b.tyre_force).max()
 
 
-def test_a_ring_deeper_than_its_window_allows_for_stops_its_simulation(monkeypatch):
+@pytest.mark.parametrize("rolling", [False, True])
+def test_a_ring_deeper_than_its_window_allows_for_stops_its_simulation(monkeypatch, rolling):
+    """On both engines, the car still or rolling (whose guard the compiled loop leaves to Python once the
+    bound trips): the same stop, at the same sample, for the same reason."""
     window, _ = window_runs("thesis-quarter", "thesis_quarter_h2gc_20.json",
                             'kind = "cleat"\nheight = 0.03\nlength = 0.1\nspeed = 10.0\ntime = 0.2')
+    s = replace(window.scenario, physics=replace(window.scenario.physics, rolling=rolling))
     monkeypatch.setattr(tyres, "RING_DEPTH", 1.9e-3)    # allows for less than nothing: the guard must trip
-    st = window.simulate().status[0]
+    out = {engine: build_run(s).simulate(engine=engine) for engine in ("compiled", "batch")}
+    st = out["compiled"].status[0]
+    assert out["compiled"].engine == "compiled" and out["batch"].status[0] == st
     assert not st.ok and st.stopped_at <= 5e-3    # within its first control steps
     assert "deeper than its road window allows for" in st.reason and "physics.road_window" in st.reason
 

@@ -76,7 +76,7 @@ def test_on_a_long_smooth_road_the_rolling_ring_is_the_stationary_ring_and_the_p
     runs = {k: build_run(parse_scenario(tomllib.loads(t))) for k, t in scenarios.items()}
     out = {k: r.simulate() for k, r in runs.items()}
     assert all(st.ok for st in out["rolling"].status)
-    assert out["rolling"].engine == "batch"
+    assert out["rolling"].engine == "compiled"
     x = {k: tr.x[0] for k, tr in out.items()}
     rel = lambda a, b: np.abs(a - b).max() / np.abs(b).max()
     assert rel(x["rolling"], x["point"]) <= 5e-3
@@ -342,10 +342,30 @@ def test_the_3d_view_rides_with_the_rolling_car():
     assert (poses[:, body, 0] == cm.model.body_pos[cm.model.body("body").id][0]).all()
 
 
-def test_the_compiled_engine_refuses_the_rolling_ring_in_one_line():
-    s = load_scenario(REPO / "scenarios" / "quarter_cleat_ring_rolling.toml")
-    with pytest.raises(mj.SuspensionSimError, match="rolling ring's tyres are read from its contact sensors"):
-        build_run(s, scenario_points(s)[:1]).simulate(engine="compiled")
+@pytest.mark.parametrize("model,integrator,rolling,window", [("thesis-full", "RK4", True, True),
+                                                              ("thesis-full", "implicitfast", False, True),
+                                                              ("thesis-half", "implicitfast", True, False),
+                                                              ("thesis-quarter", "RK4", False, False)])
+def test_the_compiled_loop_moves_the_ring_road_as_the_batch_engine_does(model, integrator, rolling, window):
+    """The ring tier on the compiled C loop against the numpy loop on mujoco.batch.Batch: a batch of three cars
+    (two threads) over a 3 cm cleat, passive (so that the law's sums, which C and numpy round differently,
+    are exactly zero on both).  The C loop lays the windows, moves the strips, reads the sensors and guards
+    the rings as RoadDrive.advance and guard do: every trajectory is the batch engine's, bit for bit."""
+    text = SMOOTH.format(model=model, tyre="ring", controller="")
+    head, tail = text.split("[road]")
+    text = (head.replace("[physics]", f"[model.uncertainty]\nM_c = 0.2\n[physics]\nintegrator = \"{integrator}\"\n"
+                         f"rolling = {str(rolling).lower()}") + "[road]\n" + CLEAT + "\n[controller]\nkind = \"passive\"\n"
+            + "[timing]" + tail.split("[timing]")[1])
+    s = parse_scenario(tomllib.loads(text.replace("control_step = 2e-4", "control_step = 1e-3")
+                                     .replace("duration = 1.5", "duration = 0.4")))
+    whole = lambda name, values, physics: mj.compile_model(name, values, replace(physics, road_window=None))
+    compiler = mj.compile_model if window else whole
+    on_c, on_batch = (build_run(s, compiler=compiler).simulate(engine=e) for e in ("compiled", "batch"))
+    assert on_c.engine == "compiled" and on_batch.engine == "batch" and on_c.nsim == 3
+    assert [st.ok for st in on_c.status] == [st.ok for st in on_batch.status] == [True] * 3
+    for name in ("x", "qpos", "qvel", "ctrl", "strut_force", "tyre_force", "tyre_length"):
+        np.testing.assert_array_equal(getattr(on_c, name), getattr(on_batch, name), err_msg=name)
+    assert np.abs(on_c.tyre_force).max() > 1e3 and np.ptp(on_c.x, axis=1).max() > 1e-3   # loaded, and moved by the cleat
 
 
 def test_a_campaign_sweeps_the_rolling_ring(tmp_path):
@@ -438,9 +458,26 @@ def test_a_rolling_car_off_its_track_gets_its_window_from_its_own_x(monkeypatch)
     window, whole = rolling_window_runs("thesis-quarter", "thesis_quarter_h2gc_20.json", CLEAT)
     calls = []
     monkeypatch.setattr(tyres.RollingLattice, "on_track", lambda self, *a: calls.append(1) and False)
-    a, b = window.simulate(), whole.simulate()
+    a, b = window.simulate(engine="batch"), whole.simulate(engine="batch")
     assert len(calls) == len(a.t) - 1
     assert all(st.ok for st in a.status)
+    assert np.abs(a.x - b.x).max() <= 1e-11 * np.abs(b.x).max()
+
+
+def test_the_compiled_loop_leaves_a_car_off_its_track_to_python(monkeypatch):
+    """The compiled loop, with a lattice whose track no car keeps to (its padding far negative): every control
+    step ends the C call twice, for the car's own window (RoadDrive.off_track_window) and for its guard
+    (RoadDrive.car_sunk), and the run is still the whole road's (to 1e-11, as on the track)."""
+    from suspension_sim import tyres
+    window, whole = rolling_window_runs("thesis-quarter", "thesis_quarter_h2gc_20.json", CLEAT)
+    compiled_road, calls = tyres.RoadDrive.compiled_road, []
+    monkeypatch.setattr(tyres.RoadDrive, "compiled_road", lambda self, *a: compiled_road(self, *a) | {"pad": -10 ** 6})
+    for name in ("off_track_window", "car_sunk"):
+        method = getattr(tyres.RoadDrive, name)
+        monkeypatch.setattr(tyres.RoadDrive, name, lambda self, *a, _m=method, _n=name: calls.append(_n) or _m(self, *a))
+    a, b = window.simulate(), whole.simulate()
+    assert a.engine == "compiled" and all(st.ok for st in a.status)
+    assert calls.count("off_track_window") == calls.count("car_sunk") == len(a.t) - 1
     assert np.abs(a.x - b.x).max() <= 1e-11 * np.abs(b.x).max()
 
 
