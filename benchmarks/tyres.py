@@ -123,8 +123,8 @@ def main(argv=None) -> int:
                   f"{min(c for _, c in pairs) * 1e6:11.2f} {ratio:5.2f}x")
     duration = 0.4 if a.quick else 1.5
     print(f"\n{'ring tier':16s} {'integrator':12s} {'point µs':>9s} {'ring µs':>9s} {'ratio':>6s} {'whole':>7s} "
-          f"{'rolling':>8s} {'rolling whole':>13s} {'contact run':>11s}  (target <= 10x; runs at a {CONTROL * 1e3:g} ms "
-          "control step)")
+          f"{'rolling':>8s} {'rolling whole':>13s} {'contact run':>11s}  (target <= 10x; runs at a "
+          f"{CONTROL * 1e3:g} ms control step)")
     for name in NAMES:
         for integrator in ("RK4", "implicitfast"):
             runs = [ring_run(name, integrator, "point", duration), ring_run(name, integrator, "ring", duration),

@@ -1,2 +1,2 @@
 """suspension_sim: LMI-designed active suspensions, checked in MuJoCo physics."""
-__version__ = "0.8.0"
+__version__ = "0.9.0"

@@ -34,7 +34,7 @@
 typedef void (*cl_step_fn)(const void* m, void* d);
 typedef void (*cl_get_state_fn)(const void* m, const void* d, double* state, int sig);
 
-/* the ring tier's road of one simulation: its mocap positions, sensors and heightfields */
+/* a contact tier's road in one simulation: its mocap positions, sensors and (ring) heightfields */
 typedef struct {
   double* mocap_pos;
   const double* sensordata;
@@ -52,7 +52,7 @@ typedef struct {
   double* ctrl;
   const double* force;
   const double* length;
-  const cl_sim_road* road;  /* the ring tier's, or NULL */
+  const cl_sim_road* road;  /* a contact tier's, or NULL */
 } cl_sim;
 
 /* a contact tier's road, shared by every simulation (tyres.RoadDrive) */
@@ -103,7 +103,7 @@ typedef struct {
   int* stopped_at;       /* (nsim) sample of the stop, -1 while running */
   int* reason;           /* (nsim) 1 non-finite, 2 runaway, 3 reset by MuJoCo, 4 non-finite ctrl,
                             5 ctrl past command_limit, 6 a ring sank too deep (ring tier) */
-  const cl_road* road;   /* the ring tier's road, or NULL */
+  const cl_road* road;   /* a contact tier's road, or NULL (the point tyre) */
 } cl_loop;
 
 /* runner._check for one simulation: 0 if it may go on */
@@ -187,7 +187,7 @@ static void cl_lift(const cl_road* R, const cl_sim* S, int i, int k, double f) {
 }
 
 /* control step k of a living simulation on a contact tier: 0, or the event that ends its call */
-static int cl_ring_step(const cl_loop* L, const cl_sim* S, int i, int k, int* off_track) {
+static int cl_road_step(const cl_loop* L, const cl_sim* S, int i, int k, int* off_track) {
   const cl_road* R = L->road;
   double shift = 0.0;
   if (R->vertical) {   /* the contact tiers' roads, the bench's plate: only their height moves */
@@ -224,15 +224,15 @@ static int cl_ring_guard(const cl_loop* L, const cl_sim* S, int i, int k, int of
   const cl_road* R = L->road;
   if (!R->windowed) return 0;
   if (off_track) return 1;
-  double deepest = -INFINITY;
+  double most = -INFINITY;   /* the deepest corner's sink (NaN if any is: then no stop, as numpy's max) */
   for (int j = 0; j < R->ncorner; j++) {
     double bottom = S->road->sensordata[R->at_length[j]] + S->road->sensordata[R->at_tread[j]];
     double sunk = R->rest[(size_t)k * R->ncorner + j] - bottom;
-    if (sunk > deepest || isnan(sunk)) deepest = sunk;
+    if (sunk > most || isnan(sunk)) most = sunk;
   }
-  if (!(deepest > R->deepest)) return 0;
+  if (!(most > R->deepest)) return 0;
   if (R->rolling) return 1;   /* that was a bound: Python reads the car's own */
-  R->sunk[i] = deepest;
+  R->sunk[i] = most;
   return 6;
 }
 
@@ -274,7 +274,7 @@ int cl_run(const cl_loop* L, const cl_sim* sims, int i0, int i1, int k0, int k1)
       if (alive) memcpy(S->ctrl, ctrl, sizeof(double) * nc);
       if (alive && L->road == NULL) {
         for (int s = 0; s < L->nsub; s++) L->step(S->m, S->d);
-      } else if (alive && cl_ring_step(L, S, i, k, &off_track)) {
+      } else if (alive && cl_road_step(L, S, i, k, &off_track)) {
         L->road->event[i] = 2;    /* Python finds the window and calls again from k */
         L->road->resume[i] = k;
         break;

@@ -10,9 +10,9 @@ On a contact tyre tier the loop also moves each simulation's road as
 :class:`~suspension_sim.tyres.RoadDrive` moves it on ``Batch`` (the roads'
 heights; the ring's windows of road into its own heightfields and its
 strips' mocap bodies; one ``mj_forward`` a control step for the sensors;
-the ring's depth guard), so
-the two engines give the same trajectories, bit for bit where the law's
-sums are (``tests/test_tyres_rolling.py``).  What needs Python (a rolling
+the ring's depth guard), so the two engines give the same trajectories,
+bit for bit where the law's sums are (``tests/test_tyres.py``,
+``tests/test_tyres_rolling.py``).  What needs Python (a rolling
 car off its track, a rolling ring that may have sunk too deep) ends a
 simulation's C call with an event the runner answers.
 
@@ -55,14 +55,14 @@ class _Sim(ctypes.Structure):
 
 class _Road(ctypes.Structure):
     _fields_ = [("forward", ctypes.c_void_p)] + [(n, ctypes.c_int) for n in (
-        "ncorner", "vertical", "ramp", "rolling", "windowed", "nrows", "width", "nsensor", "stride", "pad", "surge_q", "surge_v")] + [
-        (n, ctypes.c_double) for n in ("h", "half", "start", "speed", "deepest")] + [
+        "ncorner", "vertical", "ramp", "rolling", "windowed", "nrows", "width", "nsensor", "stride", "pad", "surge_q",
+        "surge_v")] + [(n, ctypes.c_double) for n in ("h", "half", "start", "speed", "deepest")] + [
         (n, _I) for n in ("mocap", "at_tread", "at_length", "window")] + [
         (n, _D) for n in ("columns", "heights", "x0", "z", "fraction", "rest", "rec_sensors")] + [
         (n, _I) for n in ("event", "resume", "laid", "override_k", "override_j0")] + [("sunk", _D)]
 
-ROAD_SCALARS = ("ncorner", "vertical", "ramp", "rolling", "windowed", "nrows", "width", "nsensor", "stride", "pad", "surge_q", "surge_v",
-                "h", "half", "start", "speed", "deepest")
+ROAD_SCALARS = ("ncorner", "vertical", "ramp", "rolling", "windowed", "nrows", "width", "nsensor", "stride", "pad",
+                "surge_q", "surge_v", "h", "half", "start", "speed", "deepest")
 ROAD_INTS = ("mocap", "at_tread", "at_length", "window")
 ROAD_DOUBLES = ("columns", "heights", "x0", "z", "fraction", "rest")
 
@@ -212,7 +212,7 @@ class CompiledSims:
              rec_force, rec_length, road: dict | None = None, on_event=None) -> "_Run":
         """Bind the arrays of one run; :meth:`_Run.run` then steps samples ``[k0, k1)``.
 
-        ``road``: the ring tier's road (:meth:`~suspension_sim.tyres.RoadDrive.compiled_road`, with
+        ``road``: a contact tier's road (:meth:`~suspension_sim.tyres.RoadDrive.compiled_road`, with
         ``rec_sensors``, ``(N, nsim, nsensordata)``, the record of each step's sensors); ``on_event(run, i,
         kind, k)`` is then called for what the loop leaves to Python, before simulation ``i`` goes on from
         sample ``k``: ``kind`` 2, its car is off its track at sample ``k`` (set ``run.override_k[i] = k`` and
@@ -284,7 +284,7 @@ class _Run:
         self.pool = ThreadPoolExecutor(len(self.groups)) if len(self.groups) > 1 else None
 
     def _bind_road(self, L: _Loop, road: dict, n: int) -> None:
-        """The ring tier's road (:meth:`CompiledSims.loop`) into ``L`` and each simulation's ``_Sim``."""
+        """A contact tier's road (:meth:`CompiledSims.loop`) into ``L`` and each simulation's ``_Sim``."""
         R = _Road(forward=_MUJOCO.mj_forward, **{k: road[k] for k in ROAD_SCALARS})
         kept = {k: _checked(k, road[k], np.intc) for k in ROAD_INTS}
         kept |= {k: _checked(k, road[k], np.float64) for k in ROAD_DOUBLES + ("rec_sensors",)}

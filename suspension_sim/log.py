@@ -21,7 +21,7 @@ The layout of a log (format version ``FORMAT_VERSION`` = 3; every message protob
 * ``/sim/<slug>/events`` (``foxglove.Log``): faults, saturation and
   lift-off onsets, divergence or interruption.
 * Metadata ``suspension_sim`` (format version, package versions, git
-  revision, seed, engine), ``scenario``, ``run`` (labels, slugs, steps,
+  revision, seed, engine, the tyre tier and whether its car rolls), ``scenario``, ``run`` (labels, slugs, steps,
   status, signal layout), ``parameters/<slug>``, ``metrics``.
 * Attachments: the scenario file, the controller artifact (if any), the
   nominal model's MJCF (``MjSpec.to_xml``), and a CSV road's file
@@ -922,7 +922,8 @@ def _step_record(run) -> dict[str, str]:
 def _head(scenario, engine: str | None) -> dict[str, str]:
     """The ``suspension_sim`` metadata record."""
     head = {"format": FORMAT, "format_version": str(FORMAT_VERSION), "git_revision": git_revision(),
-            "seed": str(scenario.loop.seed), "tyre": scenario.physics.tyre}   # the physics tier replay rebuilds
+            "seed": str(scenario.loop.seed), "tyre": scenario.physics.tyre,   # the physics tier replay rebuilds
+            "rolling": json.dumps(bool(scenario.physics.rolling))}
     if engine is not None:
         head["engine"] = engine   # replay uses the same one, for bit-identity
     return head | {f"version.{k}": v for k, v in _versions().items()}

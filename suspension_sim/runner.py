@@ -638,7 +638,8 @@ def _ring_event(sim, rec, dt: float, run, i: int, kind: int, k: int) -> None:
     d = sim.sims.datas[i]
     q, v = sim.drive.surge
     if kind == 2:     # a rolling car off its track: its window from where it is
-        run.override_k[i], run.override_j0[i] = k, sim.drive.off_track_window(float(d.qpos[q]), float(d.qvel[v]), k, dt)
+        run.override_k[i] = k
+        run.override_j0[i] = sim.drive.off_track_window(float(d.qpos[q]), float(d.qvel[v]), k, dt)
         return
     sunk = sim.drive.car_sunk(float(d.qpos[q]), rec.sensors[k - 1, i])   # after step k - 1
     if sunk > sim.drive.spans["deepest"]:

@@ -386,11 +386,12 @@ def test_the_compiled_loop_moves_the_contact_roads_as_the_batch_engine_does(mode
     trajectory bit for bit (the ring's strips: tests/test_tyres_rolling.py)."""
     if model == "quanser-bench":
         text = BENCH_BUMP.format(tyre=tyre, controller="", duration=1.0)
-        text = text.replace('kind = "artifact"\npath = ""', 'kind = "passive"').replace("amplitude = 0.002", "amplitude = 0.01")
+        text = text.replace("amplitude = 0.002", "amplitude = 0.01")
     else:
-        text = SMOOTH.format(model=model, tyre=tyre, controller="").replace('kind = "artifact"\npath = ""', 'kind = "passive"')
+        text = SMOOTH.format(model=model, tyre=tyre, controller="")
         text = text.replace("[physics]", "[model.uncertainty]\nM_c = 0.2\n[physics]").replace("length = 10.0", "length = 1.0")
         text = text.replace("control_step = 2e-4", "control_step = 1e-3").replace("duration = 1.5", "duration = 0.6")
+    text = text.replace('kind = "artifact"\npath = ""', 'kind = "passive"')
     s = parse_scenario(load_toml_text(text.replace("[physics]", f'[physics]\nintegrator = "{integrator}"')))
     on_c, on_batch = (build_run(s).simulate(engine=e) for e in ("compiled", "batch"))
     assert on_c.engine == "compiled" and on_batch.engine == "batch" and on_c.nsim >= 2

@@ -310,7 +310,8 @@ def test_the_shipped_rolling_scenario_runs_logs_and_replays_bit_for_bit(tmp_path
     assert main(["run", str(sc), "-o", str(log), "-q"]) == 0
     from suspension_sim.log import read_log
     read = read_log(log)
-    assert read.metadata["suspension_sim"]["tyre"] == "ring"
+    head = read.metadata["suspension_sim"]
+    assert head["tyre"] == "ring" and head["rolling"] == "true" and head["engine"] == "compiled"
     tr = read.trajectories
     t = np.arange(tr.qpos.shape[1]) * s.loop.control_step
     np.testing.assert_allclose(tr.qpos[:, :, 0], np.broadcast_to(s.road.speed * t, tr.qpos.shape[:2]), atol=1e-5)
@@ -353,8 +354,8 @@ def test_the_compiled_loop_moves_the_ring_road_as_the_batch_engine_does(model, i
     the rings as RoadDrive.advance and guard do: every trajectory is the batch engine's, bit for bit."""
     text = SMOOTH.format(model=model, tyre="ring", controller="")
     head, tail = text.split("[road]")
-    text = (head.replace("[physics]", f"[model.uncertainty]\nM_c = 0.2\n[physics]\nintegrator = \"{integrator}\"\n"
-                         f"rolling = {str(rolling).lower()}") + "[road]\n" + CLEAT + "\n[controller]\nkind = \"passive\"\n"
+    physics = f'[model.uncertainty]\nM_c = 0.2\n[physics]\nintegrator = "{integrator}"\nrolling = {str(rolling).lower()}'
+    text = (head.replace("[physics]", physics) + "[road]\n" + CLEAT + '\n[controller]\nkind = "passive"\n'
             + "[timing]" + tail.split("[timing]")[1])
     s = parse_scenario(tomllib.loads(text.replace("control_step = 2e-4", "control_step = 1e-3")
                                      .replace("duration = 1.5", "duration = 0.4")))
@@ -365,7 +366,7 @@ def test_the_compiled_loop_moves_the_ring_road_as_the_batch_engine_does(model, i
     assert [st.ok for st in on_c.status] == [st.ok for st in on_batch.status] == [True] * 3
     for name in ("x", "qpos", "qvel", "ctrl", "strut_force", "tyre_force", "tyre_length"):
         np.testing.assert_array_equal(getattr(on_c, name), getattr(on_batch, name), err_msg=name)
-    assert np.abs(on_c.tyre_force).max() > 1e3 and np.ptp(on_c.x, axis=1).max() > 1e-3   # loaded, and moved by the cleat
+    assert np.abs(on_c.tyre_force).max() > 1e3 and np.ptp(on_c.x, axis=1).max() > 1e-3   # loaded, moved by the cleat
 
 
 def test_a_campaign_sweeps_the_rolling_ring(tmp_path):
@@ -474,7 +475,8 @@ def test_the_compiled_loop_leaves_a_car_off_its_track_to_python(monkeypatch):
     monkeypatch.setattr(tyres.RoadDrive, "compiled_road", lambda self, *a: compiled_road(self, *a) | {"pad": -10 ** 6})
     for name in ("off_track_window", "car_sunk"):
         method = getattr(tyres.RoadDrive, name)
-        monkeypatch.setattr(tyres.RoadDrive, name, lambda self, *a, _m=method, _n=name: calls.append(_n) or _m(self, *a))
+        counted = lambda self, *a, _m=method, _n=name: calls.append(_n) or _m(self, *a)
+        monkeypatch.setattr(tyres.RoadDrive, name, counted)
     a, b = window.simulate(), whole.simulate()
     assert a.engine == "compiled" and all(st.ok for st in a.status)
     assert calls.count("off_track_window") == calls.count("car_sunk") == len(a.t) - 1
