@@ -90,75 +90,99 @@ def test_on_a_long_smooth_road_the_rolling_ring_is_the_stationary_ring_and_the_p
     assert np.abs(x_car - SPEED * t).max() <= 1e-6 * SPEED * t[-1]
 
 
+def rings(cm: mj.CompiledModel) -> list[tuple[str, int]]:
+    """Each ring's spin hinge and tyre geom: ``spin``/``tyre`` on the quarter car, ``spin_<c>``/``tyre_<c>``."""
+    m = cm.model
+    spins = [m.joint(j).name for j in range(m.njnt) if m.joint(j).name.split("_")[0] == "spin"]
+    return [(s, m.geom(s.replace("spin", "tyre", 1)).id) for s in spins]
+
+
+@pytest.mark.parametrize("model", ["thesis-quarter", "thesis-half", "thesis-full"])
 @pytest.mark.parametrize("speed", [5.0, 10.0, 20.0])
-def test_the_ring_spins_at_the_speed_over_its_rolling_radius(speed):
-    """On a flat road the ring's spin ``w`` (mean over 0.5-1 s, after it settles) is ``v / R_eff`` with
-    ``R - delta <= R_eff <= R``: the ring sinks ``delta`` (the static penetration of its contacts, 0.1 mm)
-    into the road, MuJoCo puts the contact point midway (``R - delta / 2``), and the 2-3 grid triangles
-    it touches at once roll it at a radius between the ring's surface and the road's.  Measured
-    ``R - R_eff`` = 0.22 delta at 5 and 10 m/s, 0.30 delta at 20 m/s.  The ring's tyre deflection (2 cm)
-    is the tread spring's and does not shrink the ring: a real tyre's rolling radius, about R - delta/3
-    of its deflection, is not modelled.  The spin ripples over the grid by < 3e-5 of itself."""
-    cm = mj.compile_model("thesis-quarter", options=rolling(speed))
+def test_the_ring_spins_at_the_speed_over_its_rolling_radius(model, speed):
+    """On a flat road each ring's spin ``w`` (mean over 0.5-1 s, after it settles) is ``v / R_eff`` with
+    ``R - delta <= R_eff <= R``: the ring sinks ``delta`` (the static penetration of its contacts, 0.1 mm;
+    each corner its own, by its load) into the road, MuJoCo puts the contact point midway (``R - delta /
+    2``, the keyframe's spin), and the 2-3 grid triangles it touches at once roll it at a radius between
+    the ring's surface and the road's.  Measured ``R - R_eff`` = 0.19-0.26 delta at 5 and 10 m/s,
+    0.21-0.32 delta at 20 m/s, on every model and corner.  The ring's tyre deflection (2 cm) is the tread
+    spring's and does not shrink the ring: a real tyre's rolling radius, about R - delta/3 of its
+    deflection, is not modelled.  The spin ripples over the grid by < 3e-5 of itself."""
+    cm = mj.compile_model(model, options=rolling(speed))
     m, d = cm.model, mujoco.MjData(cm.model)
     on_the_road(cm, d, mj.road_columns(cm)[0] + 2.0)
-    delta = float(np.mean(-d.contact.dist[:d.ncon]))
-    radius = float(m.geom_size[m.geom("tyre").id, 0])
-    assert d.ncon >= 1 and 5e-5 < delta < 2e-4
-    assert m.key_qvel[cm.key][dof(cm, "spin")] == pytest.approx(speed / (radius - delta / 2), rel=1e-12)
-    spin = []
+    corners = rings(cm)
+    assert len(corners) == {"thesis-quarter": 1, "thesis-half": 2, "thesis-full": 4}[model]
+    spin = {name: [] for name, _ in corners}
+    deltas = {}
+    for name, tyre in corners:
+        touching = [j for j in range(d.ncon) if tyre in (d.contact.geom1[j], d.contact.geom2[j])]
+        deltas[name] = float(np.mean(-d.contact.dist[touching]))
+        radius = float(m.geom_size[tyre, 0])
+        assert touching and 5e-5 < deltas[name] < 2e-4
+        assert m.key_qvel[cm.key][dof(cm, name)] == pytest.approx(speed / (radius - deltas[name] / 2), rel=1e-12)
     for _ in range(round(1.0 / m.opt.timestep)):
         mujoco.mj_step(m, d)
-        spin.append(d.qvel[dof(cm, "spin")])
-    w = np.array(spin[len(spin) // 2:])
-    r_eff = speed / w.mean()
-    assert radius - delta <= r_eff <= radius
-    assert (w.max() - w.min()) / w.mean() < 3e-5
+        for name, _ in corners:
+            spin[name].append(d.qvel[dof(cm, name)])
+    for name, tyre in corners:
+        w = np.array(spin[name][len(spin[name]) // 2:])
+        radius, r_eff = float(m.geom_size[tyre, 0]), speed / w.mean()
+        assert radius - deltas[name] <= r_eff <= radius, name
+        assert (w.max() - w.min()) / w.mean() < 3e-5, name
     assert [x.number for x in d.warning] == [0] * len(d.warning)
 
 
-def test_friction_acts_along_the_road_only():
-    """The pair's friction is (1e-5, 1): MuJoCo's first tangent of a sphere-heightfield contact on a road
+@pytest.mark.parametrize("model", ["thesis-quarter", "thesis-half", "thesis-full"])
+def test_friction_acts_along_the_road_only(model):
+    """Each pair's friction is (1e-5, 1): MuJoCo's first tangent of a sphere-heightfield contact on a road
     the same across the lane is the lateral axis (checked here at every contact of a run over a bump),
     so the ring has no lateral friction (the thesis cars have no lateral tyre; with it, the full car's
     body roll dragged the contacts sideways by R roll and its states differed from the point tier's by
     7e-2) and longitudinal friction 1; ``impratio`` keeps the longitudinal regularization an isotropic
-    cone's.  A ring spun 1% slow is brought back to rolling within 15 ms (its slip halves every 2 ms) by a
-    friction force of up to 190 N (at most 0.2 of the load), every contact inside or on its cone."""
-    cm = mj.compile_model("thesis-quarter", options=rolling())
+    cone's.  Every ring spun 1% slow is brought back to rolling within 15 ms (its slip halves every 2 ms)
+    by a friction force of up to 190 N (at most 0.2 of the load), every contact inside or on its cone;
+    on the half and full car too, each ring on its own load (measured: 190 N, 0.11-0.17 of the load)."""
+    cm = mj.compile_model(model, options=rolling())
     m, d = cm.model, mujoco.MjData(cm.model)
     assert m.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC
-    np.testing.assert_array_equal(m.pair_friction[:, :2], [[1e-5, 1.0]])
+    np.testing.assert_array_equal(m.pair_friction[:, :2], [[1e-5, 1.0]] * m.npair)
     assert m.opt.impratio == pytest.approx(1e-10)
     columns = mj.road_columns(cm)
     start = columns[0] + 2.0
-    mj.set_road_profile(cm, columns, obstacle(columns - start - 1.0, "bump"))
+    for field in range(m.nhfield):   # every corner's strip: the bump 1 m ahead of its wheel
+        mj.set_road_profile(cm, columns, obstacle(columns - start - 1.0, "bump"), field=field)
     on_the_road(cm, d, start)
-    spin = dof(cm, "spin")
-    d.qvel[spin] *= 0.99
-    lateral, slip, friction, cone, grip = [], [], [], [], []
+    corners = rings(cm)
+    for name, _ in corners:
+        d.qvel[dof(cm, name)] *= 0.99
+    lateral, friction, cone = [], [], []
+    slip = {name: [] for name, _ in corners}
+    grip = {name: [] for name, _ in corners}
     f = np.zeros(6)
     for k in range(round(0.4 / m.opt.timestep)):
         mujoco.mj_step(m, d)
         mujoco.mj_forward(m, d)
+        total = {tyre: np.zeros(3) for _, tyre in corners}
         for j in range(d.ncon):
             lateral.append(abs(d.contact.frame[j, 4]))   # the first tangent's y component
             mujoco.mj_contactForce(m, d, j, f)
             friction.append(np.hypot(f[1], f[2]))
             cone.append(np.hypot(f[1] / 1e-5, f[2]) / f[0] if f[0] > 0 else np.hypot(f[1], f[2]))   # <= 1 inside
-        slip.append(d.qvel[spin] * 0.25 - d.qvel[dof(cm, "surge")])
-        total = np.zeros(3)
-        for j in range(d.ncon):
-            mujoco.mj_contactForce(m, d, j, f)
-            total += d.contact.frame[j].reshape(3, 3).T @ f[:3]
-        grip.append(abs(total[0]) / abs(total[2]))   # longitudinal over vertical
+            tyre = d.contact.geom1[j] if d.contact.geom1[j] in total else d.contact.geom2[j]
+            total[tyre] += d.contact.frame[j].reshape(3, 3).T @ f[:3]
+        for name, tyre in corners:
+            slip[name].append(d.qvel[dof(cm, name)] * m.geom_size[tyre, 0] - d.qvel[dof(cm, "surge")])
+            grip[name].append(abs(total[tyre][0]) / abs(total[tyre][2]))   # longitudinal over vertical
     assert min(lateral) > 0.999
-    slip = np.abs(np.array(slip)) / SPEED   # ring surface speed against the car's, over v
     at = lambda t: round(t / m.opt.timestep)
-    # halving every 2 ms (measured), then 9.4e-5 on the flat road before the bump (R / R_eff - 1)
-    assert slip[0] > 9e-3 and slip[at(0.015):at(0.09)].max() < 1.5e-4
-    # Coulomb at every contact (a barely touching one slides, on the cone); the ring as a whole grips
-    assert 100.0 < max(friction) and max(cone) <= 1.0 + 1e-9 and max(grip) < 0.2
+    for name, _ in corners:
+        ring_slip = np.abs(np.array(slip[name])) / SPEED   # ring surface speed against the car's, over v
+        # halving every 2 ms (measured), then 9.4e-5 on the flat road before the bump (R / R_eff - 1)
+        assert ring_slip[0] > 9e-3 and ring_slip[at(0.015):at(0.09)].max() < 1.5e-4, name
+        assert max(grip[name]) < 0.2, name      # the ring as a whole grips
+    # Coulomb at every contact (a barely touching one slides, on the cone)
+    assert 100.0 < max(friction) and max(cone) <= 1.0 + 1e-9
 
 
 @pytest.mark.parametrize("model", ["thesis-quarter", "thesis-half", "thesis-full"])
