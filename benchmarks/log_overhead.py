@@ -12,6 +12,10 @@ car's ±50% bump, 17 simulations), in the same process, best of ``--repeat``:
   fsync and the rename);
 * ``mcap``: the same messages written with the ``mcap`` package's
   ``Writer`` (its public ``add_message``), LZ4 chunks as above, fsynced;
+* ``floor``: the shipped writer (``write_recording``) on a recording built
+  beforehand, untimed: the official SDK's public ``Channel.log`` for every
+  message, the metadata, attachments, fsync and rename, and nothing built;
+  a lower bound of ``log`` with these writers and one message per tick;
 * ``sdk-typed``: the SDK's typed path: every ``foxglove.*`` message built as
   a ``foxglove.messages`` object and logged on the SDK's typed channels
   (``FrameTransformsChannel``, ``SceneUpdateChannel``, ``LogChannel``); the
@@ -221,10 +225,10 @@ def main() -> None:
     args = p.parse_args()
     print(_load(), flush=True)
     print(f"{'scenario':<24} {'sims':>5} {'run s':>7} {'log s':>7} {'log/run':>8}  (target <= 25%)"
-          f" {'MB':>6} {'mcap s':>7} {'sdk-typed s':>11} {'pack s':>7} {'pb class s':>10}")
+          f" {'MB':>6} {'floor s':>7} {'floor/run':>9} {'mcap s':>7} {'sdk-typed s':>11} {'pack s':>7} {'pb class s':>10}")
     for path in args.scenarios:
         s = load_scenario(path)
-        runs, logs, mcaps, typed = [], [], [], []
+        runs, logs, mcaps, typed, floors = [], [], [], [], []
         with tempfile.TemporaryDirectory() as tmp:
             out = Path(tmp) / "run.mcap"
             for repeat in range(args.repeat):
@@ -236,6 +240,10 @@ def main() -> None:
                 write_run(out, s, r, tr, table)
                 logs.append(time.perf_counter() - start)
                 size = out.stat().st_size / 1e6
+                built = record(s, r, tr, table)
+                start = time.perf_counter()
+                write_recording(Path(tmp) / "floor.mcap", built)
+                floors.append(time.perf_counter() - start)
                 start = time.perf_counter()
                 write_with_mcap(Path(tmp) / "mcap.mcap", record(s, r, tr, table))
                 mcaps.append(time.perf_counter() - start)
@@ -251,7 +259,8 @@ def main() -> None:
         pack, pb = signals_alternatives(record(s, r, tr, table))
         run_s, log_s = min(runs), min(logs)
         print(f"{s.name:<24} {tr.nsim:5d} {run_s:7.2f} {log_s:7.2f} {log_s / run_s:8.1%}"
-              f"                 {size:6.1f} {min(mcaps):7.2f} {min(typed):11.2f}"
+              f"                 {size:6.1f} {min(floors):7.2f} {min(floors) / run_s:9.1%} {min(mcaps):7.2f}"
+              f" {min(typed):11.2f}"
               f" {pack:7.2f} {pb:10.2f}", flush=True)
         print(f"{'':<24} runs {' '.join(f'{x:.3f}' for x in runs)};"
               f" log {' '.join(f'{x:.3f}' for x in logs)}", flush=True)
