@@ -504,10 +504,16 @@ class RoadDrive:
                    cells=[[] for _ in range(n)], roads=[[] for _ in range(n)])
         if self.rolling and self.surge:
             out.update(surge_q=self.surge[0], surge_v=self.surge[1])
-        if not self.windowed:
-            return out
+        if self.windowed:
+            self._compiled_window(out, models, dt, nsub)
+        return out
+
+    def _compiled_window(self, out: dict, models, dt: float, nsub: int) -> None:
+        """:meth:`compiled_road`'s window: each simulation's heightfields and roads, every control step's
+        window, the rigid rings' heights for the guard (a rolling car's: its lattice's bound)."""
         self._plan(dt, nsub)
-        for at, (cells, road) in enumerate(self._cells(models)):
+        corners = len(self.mocap)
+        for at, (cells, road) in enumerate(self._cells(models)):   # model by model, a corner each
             out["cells"][at // corners].append(cells)
             out["roads"][at // corners].append(road)
         out.update(nrows=int(out["cells"][0][0].shape[0]), width=self.spans["width"], half=self.spans["half"],
@@ -517,7 +523,6 @@ class RoadDrive:
             out.update(stride=lattice.stride, pad=lattice.pad, h=lattice.h, rest=np.ascontiguousarray(lattice.highest))
         else:
             out["rest"] = np.ascontiguousarray(self.spans["rest"])
-        return out
 
     def off_track_window(self, x: float, v: float, k: int, dt: float) -> int:
         """Rolling ring, windowed: the first column of control step ``k``'s window for a car at ``x`` (m from
